@@ -1,0 +1,128 @@
+"""The flat-foot impact law (6) and the relabelling of the legs.
+
+When the swing foot lands flat, the impulse C^T Lambda acts through it and the old stance
+foot lifts off.  The feet are massless and their ankles cannot deliver an impulsive torque,
+so the impulse is a force (Lambda_x, Lambda_z) at the landing ankle.  We solve (6),
+
+    M(q) (qd+ - qd-) = J^T Lambda,     J qd+ = 0,
+
+on the stance model with its base (the old stance foot) freed, J being the landing ankle's
+(x, z) Jacobian, then re-express the post-impact state with the landed foot as the new
+stance foot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .model import NQ1, StanceModel, check_vector, relabel_positions
+
+# Absolute pitch of [stance shank, stance thigh, trunk, swing thigh, swing shank] from the
+# stance model's coordinates [base pitch, q'_1..q'_5] (signs already flipped on the stance leg).
+_ABSOLUTE = np.array([
+    [1, 1, 0, 0, 0, 0],
+    [1, 1, 1, 0, 0, 0],
+    [1, 1, 1, 1, 0, 0],
+    [1, 1, 1, 1, 1, 0],
+    [1, 1, 1, 1, 1, 1],
+], dtype=float)
+# Relative joint angles (URDF signs) of the relabelled robot from those absolute pitches:
+# new stance ankle = -(swing shank), knee = shank - thigh, hip = thigh - trunk, ...
+_RELABEL = np.array([
+    [0, 0, 0, 0, -1],
+    [0, 0, 0, -1, 1],
+    [0, 0, -1, 1, 0],
+    [0, 1, -1, 0, 0],
+    [1, -1, 0, 0, 0],
+], dtype=float)
+#: Linear map from (base pitch rate, stance-model joint rates) to the relabelled q1 rates.
+RELABEL_VELOCITY = _RELABEL @ _ABSOLUTE
+
+
+@dataclass(frozen=True)
+class ImpactResult:
+    """Outcome of one touchdown.
+
+    Attributes:
+        q1: Positions after relabelling: the landed foot is the new stance foot [rad].
+        dq1: Post-impact velocities, relabelled [rad/s].
+        impulse: (Lambda_x, Lambda_z) on the landing foot, at its ankle [N s].
+        liftoff_velocity: (vx, vz) of the old stance foot just after the impact [m/s].
+        step: x of the landed sole relative to the old stance sole [m].
+        energy_loss: Kinetic energy lost [J] (never negative for a plastic impact).
+    """
+
+    q1: np.ndarray
+    dq1: np.ndarray
+    impulse: np.ndarray
+    liftoff_velocity: np.ndarray
+    step: float
+    energy_loss: float
+
+    def violations(self, mu: float) -> list[str]:
+        """What makes this impact physically inconsistent, empty when it is valid."""
+        issues = []
+        lx, lz = self.impulse
+        if lz <= 0.0:
+            issues.append(f"the landing impulse pulls (Lambda_z = {lz:.4g} N s)")
+        elif abs(lx) > mu * lz:
+            issues.append(f"the landing impulse leaves the friction cone (|Lx|/Lz = {abs(lx) / lz:.3f} > {mu})")
+        if self.liftoff_velocity[1] <= 0.0:
+            issues.append(f"the old stance foot does not lift off (vz = {self.liftoff_velocity[1]:.4g} m/s)")
+        return issues
+
+
+def impact_solve(stance: StanceModel, q1: np.ndarray,
+                 dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Solve (6) on the freed stance model.
+
+    Returns:
+        (qd-, qd+, Lambda, M): pre- and post-impact velocities of the 8-DOF stance model
+        (base first), the impulse [N s] and the mass matrix.
+    """
+    model, data = stance.floating, stance.data
+    stance._set(q1, dq1)
+    q = stance._q
+    v_minus = stance._v.copy()
+    v_minus[:3] = 0.0  # the stance foot was still
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacement(model, data, stance._swing_ankle)
+    J = pin.getFrameJacobian(model, data, stance._swing_ankle, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
+    n = model.nv
+    kkt = np.zeros((n + 2, n + 2))
+    kkt[:n, :n] = M
+    kkt[:n, n:] = -J.T
+    kkt[n:, :n] = J
+    rhs = np.concatenate([M @ v_minus, np.zeros(2)])
+    sol = np.linalg.solve(kkt, rhs)
+    return v_minus, sol[:n], sol[n:], M
+
+
+def impact(stance: StanceModel, q1, dq1) -> ImpactResult:
+    """Apply the impact law (6) at touchdown of the swing foot, then relabel the legs.
+
+    Args:
+        stance: the stance model of the side that is on the ground *before* the impact.
+        q1, dq1: pre-impact state [rad], [rad/s].
+
+    Returns:
+        The relabelled post-impact state, with the impulse and the lift-off velocity so that
+        the caller can check the impact is physical (``ImpactResult.violations``).
+    """
+    q1 = check_vector("q1", q1, NQ1)
+    dq1 = check_vector("dq1", dq1, NQ1)
+    v_minus, v_plus, impulse, M = impact_solve(stance, q1, dq1)
+    model, data = stance.floating, stance.data
+    energy_loss = 0.5 * (v_minus @ M @ v_minus - v_plus @ M @ v_plus)
+    # The old stance foot, slaved flat from now on, moves with its ankle.
+    pin.forwardKinematics(model, data, stance._q, v_plus)
+    liftoff = pin.getFrameVelocity(model, data, stance._stance_ankle, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
+    step = stance.swing_foot(q1, dq1)[0][0]
+    dq1_new = RELABEL_VELOCITY @ np.concatenate([[v_plus[2]], v_plus[3:]])
+    return ImpactResult(q1=relabel_positions(q1), dq1=dq1_new, impulse=impulse, liftoff_velocity=liftoff,
+                        step=float(step), energy_loss=float(energy_loss))
