@@ -178,6 +178,9 @@ class StanceModel:
         self._stance_ankle = fid("stance_ankle_frame")
         self._trunk_com = fid("trunk_com")
         self._hip = fid("hip")
+        jid = self.floating.getJointId
+        self._hip_joint = jid("stance_hip")
+        self._stance_knee_joint, self._swing_knee_joint = jid("stance_knee"), jid("swing_knee")
         self.foot = _foot_geometry(full, side)
         self._swing_ankle_to_sole = np.array([0.0, -self.foot.ankle_height])
         self.mass = float(sum(inertia.mass for inertia in self.fixed.inertias))
@@ -253,12 +256,15 @@ class StanceModel:
                                    pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
         return pos, vel
 
-    def swing_height(self, q1: np.ndarray) -> float:
-        """Height of the swing sole above the ground [m] (cheaper than ``swing_foot``)."""
+    def heights(self, q1: np.ndarray) -> tuple[float, float, float]:
+        """(swing sole, hip, lower knee) heights above the ground [m], from one FK pass."""
         self._set(q1)
         pin.forwardKinematics(self.floating, self.data, self._q)
-        pin.updateFramePlacement(self.floating, self.data, self._swing_ankle)
-        return float(self.data.oMf[self._swing_ankle].translation[2] + self._swing_ankle_to_sole[1])
+        oMi = self.data.oMi
+        sole = pin.updateFramePlacement(self.floating, self.data, self._swing_ankle).translation[2]
+        knee = min(oMi[self._stance_knee_joint].translation[2], oMi[self._swing_knee_joint].translation[2])
+        return (float(sole + self._swing_ankle_to_sole[1]), float(oMi[self._hip_joint].translation[2]),
+                float(knee))
 
     def points(self, q1: np.ndarray) -> dict[str, np.ndarray]:
         """(x, z) of the hip, trunk COM, whole-body COM and both ankles, relative to the stance sole [m]."""
