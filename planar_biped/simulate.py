@@ -16,7 +16,8 @@ costs one ``pin.aba`` call.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from collections.abc import Callable
+from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
@@ -214,7 +215,7 @@ class Simulator:
     def _rk4(self, stance, q, v, tau, t0, t1):
         """Integrate from t0 to t1 under constant tau, split at push boundaries."""
         cuts = self._boundaries(t0, t1)
-        for a, b in zip(cuts[:-1], cuts[1:]):
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             h = b - a
             push = self._push_at(0.5 * (a + b))
             k1v = self._accel(stance, q, v, tau, push)
