@@ -77,6 +77,10 @@ class ControlConfig:
         p1_domain: The family's step-length domain [m]; the QP keeps p1 inside it.
         domain_rate: Rate of the second-order barrier that keeps p1 in its domain [1/s].
         min_pace: Smallest admissible virtual-time rate p2_dot [-].
+        zoh_midpoint: Evaluate (13)-(14) at the middle of each torque-hold interval, on the
+            predicted state, which removes the half-tick lag of a zero-order hold.
+        impact_window: Tracking errors within this time after an impact count as
+            "at impacts", later ones as "between impacts" [s].
     """
 
     omega_n: float = 20.0
@@ -87,6 +91,8 @@ class ControlConfig:
     p1_domain: tuple[float, float] = (0.30, 0.65)
     domain_rate: float = 20.0
     min_pace: float = 0.2
+    zoh_midpoint: bool = True
+    impact_window: float = 0.15
 
 
 @dataclass(frozen=True)

@@ -260,15 +260,15 @@ class Simulator:
 
     # -- the run ----------------------------------------------------------------------
     def run(self, state: State, duration: float, stop_on_fall: bool = False,
-            stop: Callable[[float, int, State], bool] | None = None) -> SimLog:
+            stop: Callable[[float, int], bool] | None = None) -> SimLog:
         """Simulate from ``state`` for ``duration`` seconds.
 
         Args:
             state: initial single-support state, at t = 0.
             duration: simulated time [s].
             stop_on_fall: end the run at the first fall or scuff.
-            stop: called after each touchdown with (t, touchdowns so far, new state);
-                returning True ends the run.
+            stop: called after every hold interval and every impact with (t, touchdowns so
+                far); returning True ends the run (e.g. an experiment's verdict is known).
         """
         if not (np.isfinite(duration) and duration > 0):
             raise ParameterError(f"duration must be positive, got {duration}")
@@ -321,7 +321,7 @@ class Simulator:
                 t = t_c
                 after = State(side, x_sole, result.q1, result.dq1)
                 self.controller.on_impact(t_c, after, result)
-                if (fallen and stop_on_fall) or (stop is not None and stop(t_c, n_touchdowns, after)):
+                if (fallen and stop_on_fall) or (stop is not None and stop(t_c, n_touchdowns)):
                     break
                 if t_next - t_c <= 1e-12:
                     t, k = t_next, k + 1
@@ -334,7 +334,7 @@ class Simulator:
                 if fall is not None:
                     log.events.append(fall)
                     fallen = True
-            if fallen and stop_on_fall:
+            if (fallen and stop_on_fall) or (stop is not None and stop(t, n_touchdowns)):
                 break
         return log.build(State(side, x_sole, _STANCE_SIGN * q, _STANCE_SIGN * v))
 
