@@ -316,3 +316,13 @@ def test_urdf_without_a_trunk_is_a_clear_error(tmp_path):
     path.write_text(DEFAULT_URDF.read_text().replace('"trunk"', '"torso"'))
     with pytest.raises(RobotModelError, match="trunk"):
         Biped(path)
+
+
+def test_urdf_with_different_feet_is_a_clear_error(tmp_path):
+    text = DEFAULT_URDF.read_text()
+    toe = '<child link="right_toe"/>\n    <origin xyz="0.15 0 -0.05"'
+    assert toe in text
+    path = tmp_path / "long_right_foot.urdf"
+    path.write_text(text.replace(toe, toe.replace("0.15", "0.18")))
+    with pytest.raises(RobotModelError, match="feet differ"):
+        Biped(path)
