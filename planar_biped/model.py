@@ -187,6 +187,10 @@ class StanceModel:
 
     # -- state plumbing -----------------------------------------------------------
     def _set(self, q1: np.ndarray, dq1: np.ndarray | None = None) -> None:
+        # A shape check is all the hot path can afford; finiteness is checked at the API edges.
+        if q1.shape != (NQ1,) or (dq1 is not None and dq1.shape != (NQ1,)):
+            raise StateError(f"q1 and dq1 must have shape ({NQ1},), got {q1.shape} and "
+                             f"{None if dq1 is None else dq1.shape}")
         self._q[3:] = _STANCE_SIGN * q1
         if dq1 is not None:
             self._v[3:] = _STANCE_SIGN * dq1
@@ -389,6 +393,8 @@ class Biped:
         if self.stance["right"].foot != self.foot:
             raise RobotModelError("the two feet differ: the flat-foot model needs identical feet")
         effort = _joint_array(self.full, "left", "effortLimit")
+        if not np.array_equal(effort, _joint_array(self.full, "right", "effortLimit")):
+            raise RobotModelError("the legs' effort limits differ: the family assumes identical legs")
         self.torque_limit = (np.full(NQ1, contact.torque_limit) if contact.torque_limit is not None
                              else effort)
         if not np.all(np.isfinite(self.torque_limit)) or np.any(self.torque_limit <= 0):
