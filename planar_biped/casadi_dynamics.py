@@ -1,0 +1,314 @@
+"""Planar rigid-body dynamics in CasADi SX, generated from a Pinocchio model's own tree.
+
+PyPI's ``pin`` wheel ships no ``pinocchio.casadi``, yet the gait optimiser needs the
+dynamics (7)-(8) and the impact law (6) as symbolic expressions with exact derivatives.
+Rather than keep a second, hand-typed copy of the robot, this module walks the
+``pin.Model`` (``parents``, ``jointPlacements``, ``inertias``, joint types, ``gravity``)
+and emits a planar recursive Newton-Euler algorithm (RNEA) and forward kinematics in
+the x-z plane.  Only prismatic-x, prismatic-z and revolute-y joints (possibly composed)
+are accepted; anything else raises ``RobotModelError``, since the planar algebra would
+silently be wrong.  The tests prove ``rnea`` equal to ``pin.rnea`` to 1e-9.
+
+Planar conventions: a point is (x, z); a rotation by ``theta`` about +y maps a local
+(x, z) to (cos x + sin z, -sin x + cos z); ``omega`` about +y moves a point at r by
+omega * (r_z, -r_x); the moment about +y of a force F at r is r_z F_x - r_x F_z.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+
+from .errors import RobotModelError
+
+_TOL = 1e-12
+_KINDS = {"JointModelPX": "PX", "JointModelPZ": "PZ", "JointModelRY": "RY"}
+
+
+@dataclass(frozen=True)
+class _Placement:
+    """A planar SE(2) offset: translation (x, z) [m] then rotation ``angle`` about y [rad]."""
+
+    x: float
+    z: float
+    angle: float
+
+
+@dataclass(frozen=True)
+class _Elementary:
+    """One elementary joint of the tree (a composite joint contributes several)."""
+
+    kind: str  # "PX", "PZ" or "RY"
+    parent: int  # index of the parent elementary joint, -1 for the world
+    placement: _Placement
+    iv: int  # velocity index in the Pinocchio model
+    body: int  # Pinocchio joint id whose inertia hangs here, or 0 for none
+
+
+def _planar_placement(M: pin.SE3, what: str) -> _Placement:
+    R = M.rotation
+    if (abs(R[1, 1] - 1.0) > _TOL or abs(R[0, 1]) > _TOL or abs(R[1, 0]) > _TOL
+            or abs(R[1, 2]) > _TOL or abs(R[2, 1]) > _TOL):
+        raise RobotModelError(f"{what} rotates about an axis other than y: the model is not planar "
+                              "(x-z plane, joints about y); the CasADi dynamics cannot represent it")
+    # A y offset moves nothing in the x-z plane, so it is dropped.
+    return _Placement(float(M.translation[0]), float(M.translation[2]), float(np.arctan2(R[0, 2], R[0, 0])))
+
+
+def _kind(joint, what: str) -> str:
+    name = joint.shortname()
+    if name not in _KINDS:
+        raise RobotModelError(f"{what} is a {name}: the planar CasADi dynamics only support "
+                              "JointModelPX, JointModelPZ, JointModelRY and composites of them")
+    return _KINDS[name]
+
+
+class PlanarTree:
+    """The kinematic tree of a planar ``pin.Model``, flattened into elementary joints.
+
+    Args:
+        model: a Pinocchio model whose joints are PX, PZ, RY or composites of them, all
+            placements rotating about y only, and gravity in the x-z plane.
+
+    Raises:
+        RobotModelError: the model is not planar in that sense.
+    """
+
+    def __init__(self, model: pin.Model):
+        self.model = model
+        self.nv = model.nv
+        if model.nq != model.nv:
+            raise RobotModelError("the planar CasADi dynamics need nq == nv (no quaternions, no SO(2) joints)")
+        g = model.gravity
+        if abs(g.linear[1]) > _TOL or np.any(np.abs(g.angular) > _TOL):
+            raise RobotModelError(f"gravity {g.linear} leaves the x-z plane: the model is not planar")
+        self.gravity = (float(g.linear[0]), float(g.linear[2]))
+        self.elements: list[_Elementary] = []
+        #: elementary index of each Pinocchio joint's output frame (-1 for the universe)
+        self.joint_end = [-1] * model.njoints
+        for jid in range(1, model.njoints):
+            joint = model.joints[jid]
+            what = f"joint {model.names[jid]!r}"
+            parent = self.joint_end[model.parents[jid]]
+            outer = _planar_placement(model.jointPlacements[jid], f"the placement of {what}")
+            if joint.shortname() == "JointModelComposite":
+                comp = joint.extract()
+                subs = [(_kind(j, f"a part of {what}"),
+                         _planar_placement(p, f"a part of {what}")) for j, p in zip(comp.joints, comp.jointPlacements,
+                                                                                  strict=True)]
+            else:
+                subs = [(_kind(joint, what), _Placement(0.0, 0.0, 0.0))]
+            for k, (kind, inner) in enumerate(subs):
+                # The composite's own placement precedes its first part.
+                placement = _compose(outer, inner) if k == 0 else inner
+                last = k == len(subs) - 1
+                self.elements.append(_Elementary(kind, parent, placement, joint.idx_v + k, jid if last else 0))
+                parent = len(self.elements) - 1
+            self.joint_end[jid] = parent
+
+    # -- forward kinematics ------------------------------------------------------------
+    def _frames(self, q) -> list[tuple]:
+        """World (angle, x, z) of every elementary joint's output frame."""
+        out = []
+        for el in self.elements:
+            th, x, z = (0.0, 0.0, 0.0) if el.parent < 0 else out[el.parent]
+            x, z = _moved(th, x, z, el.placement.x, el.placement.z)
+            th = th + el.placement.angle
+            qi = q[el.iv]
+            if el.kind == "RY":
+                th = th + qi
+            else:
+                dx, dz = (qi, 0.0) if el.kind == "PX" else (0.0, qi)
+                x, z = _moved(th, x, z, dx, dz)
+            out.append((th, x, z))
+        return out
+
+    def frame_point(self, q, frame_name: str):
+        """World (x, z) [m] of a Pinocchio frame's origin, as a 2-vector expression."""
+        if not self.model.existFrame(frame_name):
+            raise RobotModelError(f"the model has no frame {frame_name!r}")
+        frame = self.model.frames[self.model.getFrameId(frame_name)]
+        end = self.joint_end[frame.parentJoint]
+        th, x, z = (0.0, 0.0, 0.0) if end < 0 else self._frames(q)[end]
+        p = _planar_placement(frame.placement, f"frame {frame_name!r}")
+        x, z = _moved(th, x, z, p.x, p.z)
+        return ca.vertcat(x, z)
+
+    # -- inverse dynamics ---------------------------------------------------------------
+    def rnea(self, q, v, a):
+        """Generalised forces tau = M(q) a + C(q, v) v + g(q), the planar RNEA.
+
+        Same coordinates, signs and units as ``pin.rnea`` on the Pinocchio model [N], [N m].
+        """
+        n = len(self.elements)
+        frames = self._frames(q)
+        # Gravity enters as an upward acceleration of the world (the classical RNEA trick).
+        base = (0.0, 0.0, 0.0, 0.0, 0.0, -self.gravity[0], -self.gravity[1])
+        kin = []  # per element: omega, alpha, v (x, z), a (x, z) of its origin
+        for i, el in enumerate(self.elements):
+            if el.parent < 0:
+                th0, x0, z0 = 0.0, 0.0, 0.0
+                w, al, vx, vz, ax, az = 0.0, 0.0, base[3], base[4], base[5], base[6]
+            else:
+                th0, x0, z0 = frames[el.parent]
+                w, al, vx, vz, ax, az = kin[el.parent]
+            th, x, z = frames[i]
+            rx, rz = x - x0, z - z0  # from the parent origin to this origin, world
+            vx, vz, ax, az = _rigid(w, al, vx, vz, ax, az, rx, rz)
+            qd, qdd = v[el.iv], a[el.iv]
+            if el.kind == "RY":
+                w, al = w + qd, al + qdd
+            else:
+                # Prismatic: relative velocity along the axis, plus Coriolis 2 omega x v_rel.
+                ex, ez = _axis(th, el.kind)
+                vx, vz = vx + qd * ex, vz + qd * ez
+                cx, cz = _cross(w, qd * ex, qd * ez)
+                ax, az = ax + qdd * ex + 2 * cx, az + qdd * ez + 2 * cz
+            kin.append((w, al, vx, vz, ax, az))
+        # Backward pass: force and moment (about each origin) transmitted by each joint.
+        fx = [0.0] * n
+        fz = [0.0] * n
+        my = [0.0] * n
+        for i in range(n - 1, -1, -1):
+            el = self.elements[i]
+            th, x, z = frames[i]
+            if el.body:
+                inertia = self.model.inertias[el.body]
+                m = float(inertia.mass)
+                cx, cz = _rotate(th, float(inertia.lever[0]), float(inertia.lever[2]))
+                w, al, _, _, ax, az = kin[i]
+                acx, acz = _rigid(w, al, 0.0, 0.0, ax, az, cx, cz)[2:]
+                Fx, Fz = m * acx, m * acz
+                fx[i] = fx[i] + Fx
+                fz[i] = fz[i] + Fz
+                my[i] = my[i] + float(inertia.inertia[1, 1]) * al + _moment(cx, cz, Fx, Fz)
+            if el.parent >= 0:
+                p = el.parent
+                px, pz = frames[p][1], frames[p][2]
+                fx[p] = fx[p] + fx[i]
+                fz[p] = fz[p] + fz[i]
+                my[p] = my[p] + my[i] + _moment(x - px, z - pz, fx[i], fz[i])
+        tau = [None] * self.nv
+        for i, el in enumerate(self.elements):
+            if el.kind == "RY":
+                tau[el.iv] = my[i]
+            else:
+                ex, ez = _axis(frames[i][0], el.kind)
+                tau[el.iv] = fx[i] * ex + fz[i] * ez
+        return ca.vertcat(*tau)
+
+
+def _compose(a: _Placement, b: _Placement) -> _Placement:
+    x, z = _moved(a.angle, a.x, a.z, b.x, b.z)
+    return _Placement(x, z, a.angle + b.angle)
+
+
+def _rotate(th, x, z):
+    c, s = ca.cos(th), ca.sin(th)
+    return c * x + s * z, -s * x + c * z
+
+
+def _moved(th, x0, z0, x, z):
+    rx, rz = _rotate(th, x, z)
+    return x0 + rx, z0 + rz
+
+
+def _axis(th, kind: str):
+    return _rotate(th, 1.0, 0.0) if kind == "PX" else _rotate(th, 0.0, 1.0)
+
+
+def _cross(w, rx, rz):
+    """omega (about +y) x r in the x-z plane."""
+    return w * rz, -w * rx
+
+
+def _moment(rx, rz, Fx, Fz):
+    """y-moment of a force F applied at r."""
+    return rz * Fx - rx * Fz
+
+
+def _rigid(w, al, vx, vz, ax, az, rx, rz):
+    """Velocity and acceleration of a point at r on a body moving with (omega, alpha, v, a)."""
+    wx, wz = _cross(w, rx, rz)
+    tx, tz = _cross(al, rx, rz)
+    nx, nz = _cross(w, wx, wz)
+    return vx + wx, vz + wz, ax + tx + nx, az + tz + nz
+
+
+class StanceFunctions:
+    """CasADi functions of single support and of the impact, from a ``StanceModel``.
+
+    All take and return the reduced coordinates q1 in URDF signs, like ``StanceModel``.
+
+    Attributes:
+        inverse_dynamics: (q1, dq1, ddq1) -> (u [N m] (5), lambda (f_t [N], f_n [N], m_y [N m])),
+            the dynamics (7)-(8) with the stance foot still.
+        swing_sole: (q1, dq1) -> (position (x, z) [m], velocity [m/s]) of the swing sole
+            relative to the stance sole; the foot is flat, so it moves with the swing ankle.
+        impact_terms: q1 -> (M (8x8) [kg, kg m, kg m^2], J_land (2x8), J_lift (2x8)): the
+            freed stance model's mass matrix and the (x, z) Jacobians of the landing (swing)
+            ankle and of the old stance ankle, the ingredients of the impact law (6).
+    """
+
+    def __init__(self, stance, stance_sign: np.ndarray, ankle_height: float):
+        model = stance.floating
+        tree = PlanarTree(model)
+        nb = model.nv - len(stance_sign)  # base DOF of the freed stance foot
+        q1 = ca.SX.sym("q1", len(stance_sign))
+        dq1 = ca.SX.sym("dq1", len(stance_sign))
+        ddq1 = ca.SX.sym("ddq1", len(stance_sign))
+        sign = ca.DM(stance_sign)
+        zeros = ca.SX.zeros(nb)
+        q = ca.vertcat(zeros, sign * q1)
+        v = ca.vertcat(zeros, sign * dq1)
+        a = ca.vertcat(zeros, sign * ddq1)
+        tau = tree.rnea(q, v, a)
+        # With the base still, its generalised force is the contact wrench (C2 = I, (8)).
+        self.inverse_dynamics = ca.Function("inverse_dynamics", [q1, dq1, ddq1],
+                                            [sign * tau[nb:], tau[:nb]], ["q1", "dq1", "ddq1"], ["u", "lam"])
+        ankle = tree.frame_point(q, "swing_ankle")
+        sole = ankle - ca.DM([0.0, ankle_height])
+        self.swing_sole = ca.Function("swing_sole", [q1, dq1], [sole, ca.jtimes(sole, q1, dq1)],
+                                      ["q1", "dq1"], ["pos", "vel"])
+        qf = ca.SX.sym("q", model.nq)
+        af = ca.SX.sym("a", model.nv)
+        Mf = ca.jacobian(tree.rnea(qf, ca.SX.zeros(model.nv), af), af)
+        Jland = ca.jacobian(tree.frame_point(qf, "swing_ankle"), qf)
+        Jlift = ca.jacobian(tree.frame_point(qf, "stance_ankle_frame"), qf)
+        full = ca.Function("terms", [qf], [ca.substitute(Mf, af, ca.SX.zeros(model.nv)), Jland, Jlift])
+        self.impact_terms = ca.Function("impact_terms", [q1], full(q), ["q1"], ["M", "J_land", "J_lift"])
+        self.nb = nb
+        self.sign = np.asarray(stance_sign, dtype=float)
+        pitch = [el.iv for el in tree.elements if el.iv < nb and el.kind == "RY"]
+        if len(pitch) != 1:
+            raise RobotModelError("the stance model's base must have exactly one rotation (its pitch)")
+        #: Index of the freed stance foot's pitch in the stance model's velocity.
+        self.base_pitch = pitch[0]
+        #: The velocity entries the impact law solves for.  The stance foot is massless, so
+        #: its pitch rate relative to the shank is undetermined by (6) (M is singular along
+        #: "foot spins about the ankle"); it is pinned to zero and the matching row, a
+        #: combination of the others, dropped.
+        self.impact_keep = [i for i in range(model.nv) if i != self.base_pitch]
+
+    def impact(self, q1: np.ndarray, dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The impact law (6) solved numerically on these expressions (for checks and seeds).
+
+        Returns:
+            (v+ of the freed stance model (pitch rate 0) [m/s, rad/s], Lambda (x, z) [N s],
+            lift-off velocity (vx, vz) of the old stance ankle [m/s]).
+        """
+        M, J, J_lift = (np.array(m) for m in self.impact_terms(q1))
+        k = self.impact_keep
+        n = len(k)
+        v_minus = np.concatenate([np.zeros(self.nb), self.sign * np.asarray(dq1, dtype=float)])
+        kkt = np.zeros((n + 2, n + 2))
+        kkt[:n, :n] = M[np.ix_(k, k)]
+        kkt[:n, n:] = -J[:, k].T
+        kkt[n:, :n] = J[:, k]
+        sol = np.linalg.solve(kkt, np.concatenate([(M @ v_minus)[k], np.zeros(2)]))
+        v_plus = np.zeros(M.shape[0])
+        v_plus[k] = sol[:n]
+        return v_plus, sol[n:], J_lift @ v_plus
