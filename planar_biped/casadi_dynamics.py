@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import RobotModelError
+from .impact import RELABEL_VELOCITY
 
 _TOL = 1e-12
 _KINDS = {"JointModelPX": "PX", "JointModelPZ": "PZ", "JointModelRY": "RY"}
@@ -312,3 +313,8 @@ class StanceFunctions:
         v_plus = np.zeros(M.shape[0])
         v_plus[k] = sol[:n]
         return v_plus, sol[n:], J_lift @ v_plus
+
+    def impact_velocity(self, q1: np.ndarray, dq1: np.ndarray) -> np.ndarray:
+        """Post-impact velocities [rad/s], relabelled (the landed foot is the new stance)."""
+        v_plus, _, _ = self.impact(q1, dq1)
+        return RELABEL_VELOCITY @ np.concatenate([[v_plus[self.base_pitch]], v_plus[self.nb:]])
