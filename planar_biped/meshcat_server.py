@@ -1,0 +1,88 @@
+"""A meshcat server that listens on the loopback interface only.
+
+meshcat 0.3.2's ``meshcat.Visualizer()`` starts ``meshcat.servers.zmqserver`` whose ZMQ
+socket binds to ``tcp://127.0.0.1`` but whose tornado web server calls
+``app.listen(port)`` with no address, i.e. on *every* interface: anybody on the network
+could watch (and, through the websocket, talk to) the viewer.  The bridge has no option
+for the web address, so this module subclasses it and pins ``listen`` to 127.0.0.1.
+
+Run as ``python -m planar_biped.meshcat_server --parent PID``; it prints ``zmq_url=...`` and
+``web_url=...`` (the lines ``meshcat.servers.zmqserver`` prints) and serves until it gets
+SIGTERM/SIGINT or its parent process dies (so a killed client leaves no orphan).
+``planar_biped.viz.LocalServer`` starts, talks to and stops it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import os
+import signal
+import sys
+
+import tornado.ioloop
+import tornado.web
+from meshcat.servers.zmqserver import ZMQWebSocketBridge
+
+#: The only address the server listens on.
+HOST = "127.0.0.1"
+#: How often the server checks that its parent is still alive [ms].
+_PARENT_POLL_MS = 500
+
+
+class LoopbackBridge(ZMQWebSocketBridge):
+    """meshcat's ZMQ/websocket bridge with its web server bound to 127.0.0.1."""
+
+    def __init__(self) -> None:
+        super().__init__(zmq_url=None, host=HOST)
+
+    def make_app(self) -> tornado.web.Application:
+        app = super().make_app()
+        listen = app.listen
+
+        # The bridge calls app.listen(port, **ssl_kwargs) while it hunts for a free port;
+        # force the address there, the one place the socket is created.
+        def listen_on_loopback(port: int, address: str = HOST, **kwargs):
+            return listen(port, address=HOST, **kwargs)
+
+        app.listen = listen_on_loopback
+        return app
+
+
+def _die_with_parent(parent: int) -> None:
+    # Linux: the kernel sends SIGTERM when the parent exits, however it exits (even SIGKILL).
+    try:
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG = 1
+    except OSError:
+        pass
+    if os.getppid() != parent:  # the parent died before prctl took effect
+        sys.exit(0)
+
+    # Portable fallback: poll the parent's pid.
+    def check() -> None:
+        if os.getppid() != parent:
+            tornado.ioloop.IOLoop.current().stop()
+
+    tornado.ioloop.PeriodicCallback(check, _PARENT_POLL_MS).start()
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description="meshcat server bound to 127.0.0.1")
+    parser.add_argument("--parent", type=int, default=None, help="exit when this process (the client) exits")
+    args = parser.parse_args(argv)
+    bridge = LoopbackBridge()
+    # SIGTERM -> a clean ioloop stop, so tornado and zmq close their sockets.
+    signal.signal(signal.SIGTERM, lambda *_: bridge.ioloop.add_callback_from_signal(bridge.ioloop.stop))
+    if args.parent is not None:
+        _die_with_parent(args.parent)
+    print(f"zmq_url={bridge.zmq_url}", flush=True)
+    print(f"web_url={bridge.web_url}", flush=True)
+    try:
+        bridge.run()
+    except KeyboardInterrupt:
+        pass
+
+
+if __name__ == "__main__":
+    main()
