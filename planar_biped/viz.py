@@ -1,0 +1,391 @@
+"""Play a ``SimLog`` back in the browser with meshcat.
+
+The robot is drawn by ``pinocchio.visualize.MeshcatVisualizer`` from the URDF's visual
+geometry, on the trunk-rooted full model.  Around it: the ground (a flat box), the
+footprints of the stance feet (each appears when its foot lands), the support foot's
+heel-toe segment with end markers, the centre of pressure (a small sphere) and the push
+(an arrow pointing at the trunk's centre of mass while it acts).
+
+A log is first resampled to a fixed frame rate (``resample`` -> ``Playback``), then turned
+into one meshcat ``Animation`` (``BipedScene.load``) that can be watched live
+(``LocalServer``, always bound to 127.0.0.1) or saved as one standalone HTML file
+(``write_html``).  Nothing here calls ``get_image()``: it blocks forever without a browser.
+
+World frame: x forward, y lateral (left legs at +y), z up; the camera looks from -y.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import select
+import subprocess
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as tf
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from .errors import ParameterError
+from .model import Biped
+from .simulate import ConstantTorque, Push, SimLog, Simulator, State
+
+#: Scene paths (under meshcat's root "/meshcat").
+ROBOT_NODE = "pinocchio"
+PUSH_NODE = "overlay/push"
+COP_NODE = "overlay/cop"
+SUPPORT_NODE = "overlay/support"
+FOOTPRINT_NODE = "overlay/footprints"
+GROUND_NODE = "overlay/ground"
+CAMERA_NODE = "/Cameras/default"
+ROOT_NODE = "/meshcat"
+
+#: The overlays sit in front of the robot (seen from -y) so the legs never hide them [m].
+OVERLAY_Y = -0.14
+#: The camera looks at (trunk x, 0, CAMERA_HEIGHT) from CAMERA_DISTANCE along -y [m].
+#: meshcat 0.3.2's orbit controls always aim at the three.js origin and it has no command to
+#: move that target, so the camera stays put and the scene's root node "/meshcat" (the
+#: world frame of everything drawn) is shifted by -(trunk x, 0, CAMERA_HEIGHT) instead.
+CAMERA_HEIGHT = 0.6
+CAMERA_DISTANCE = 1.7
+#: Colours (0xRRGGBB), chosen away from the links' blue/orange/green hues.
+GROUND_COLOUR = 0xB8B8B8
+FOOTPRINT_COLOUR = 0x505050
+SUPPORT_COLOUR = 0x111111
+COP_COLOUR = 0xF0E000
+PUSH_COLOUR = 0xE00000
+
+
+@dataclass(frozen=True)
+class Playback:
+    """A log resampled to a fixed frame rate, in the full model's coordinates.
+
+    Attributes:
+        fps: frames per second of wall-clock time [1/s].
+        speed: simulated seconds per wall-clock second (1 = real time, 0.25 = 4x slower).
+        t: simulated time of each frame [s], shape (F,).
+        q: configuration of ``biped.full`` at each frame, shape (F, nq).
+        side: stance side at each frame.
+        x_sole: world x of the stance sole [m].
+        cop: world x of the centre of pressure [m]; NaN where the foot carries no load.
+        push: push force (fx, fz) [N] to draw at each frame (see ``resample``'s ``push_hold``).
+        push_point: world (x, z) of the trunk's centre of mass [m].
+        footprints: (appearance time [s], world x of the sole [m]) for each stance foot.
+    """
+
+    fps: float
+    speed: float
+    t: np.ndarray
+    q: np.ndarray
+    side: np.ndarray
+    x_sole: np.ndarray
+    cop: np.ndarray
+    push: np.ndarray
+    push_point: np.ndarray
+    footprints: list[tuple[float, float]] = field(default_factory=list)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.t)
+
+    def frame_time(self, k: int) -> float:
+        """Wall-clock time [s] of frame k in the animation (what meshcat's animator seeks)."""
+        return k / self.fps
+
+
+def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, push_hold: float = 0.15) -> Playback:
+    """Resample ``log`` to ``fps`` frames per wall-clock second, played ``speed`` times real time.
+
+    The full model's configuration is continuous across impacts (only velocities jump and
+    the legs swap roles), so it is interpolated linearly between log rows; the stance side,
+    sole, CoP and push are held from the last row at or before each frame (an impact adds a
+    row at the impact instant, which then wins).
+
+    Args:
+        fps: frame rate [1/s], > 0.
+        speed: playback speed factor [-], > 0.
+        push_hold: a push of 25 ms would show in one or two frames at real time, so the
+            arrow is drawn at a frame if the push acted within the last
+            ``max(frame period, push_hold)`` of *wall-clock* time [s].
+    """
+    for name, value in (("fps", fps), ("speed", speed)):
+        if not (np.isfinite(value) and value > 0):
+            raise ParameterError(f"{name} must be a positive number, got {value}")
+    if not (np.isfinite(push_hold) and push_hold >= 0):
+        raise ParameterError(f"push_hold must be a non-negative number of seconds, got {push_hold}")
+    n_rows = len(log.t)
+    if n_rows == 0:
+        raise ParameterError("the log is empty: nothing to play")
+    q_rows = np.array([biped.full_state(s, x, q1)[0] for s, x, q1 in zip(log.side, log.x_sole, log.q1, strict=True)])
+    duration = float(log.t[-1] - log.t[0])
+    n_frames = int(np.floor(duration / speed * fps + 1e-9)) + 1
+    t = log.t[0] + np.arange(n_frames) * speed / fps
+    # Row at or before each frame; side="right" picks the post-impact row of a duplicated time.
+    idx = np.clip(np.searchsorted(log.t, t, side="right") - 1, 0, n_rows - 1)
+    nxt = np.minimum(idx + 1, n_rows - 1)
+    span = log.t[nxt] - log.t[idx]
+    w = np.where(span > 0, (t - log.t[idx]) / np.where(span > 0, span, 1.0), 0.0)
+    q = (1 - w)[:, None] * q_rows[idx] + w[:, None] * q_rows[nxt]
+    # Rows pushed within the hold window before each frame (in simulated time).
+    hold = max(1.0 / fps, push_hold) * speed
+    pushed = np.linalg.norm(log.push, axis=1) > 0
+    push = np.zeros((n_frames, 2))
+    for k, tk in enumerate(t):
+        window = np.flatnonzero(pushed & (log.t <= tk + 1e-12) & (log.t > tk - hold))
+        if window.size:
+            push[k] = log.push[window[-1]]
+    side = log.side[idx]
+    x_sole = log.x_sole[idx]
+    com = np.array([biped.stance[s].points(q1)["trunk_com"] for s, q1 in zip(side, log.q1[idx], strict=True)])
+    push_point = com + np.column_stack([x_sole, np.zeros(n_frames)])
+    changes = np.flatnonzero((log.side[1:] != log.side[:-1]) | (log.x_sole[1:] != log.x_sole[:-1])) + 1
+    footprints = [(float(log.t[0]), float(log.x_sole[0]))] + [(float(log.t[i]), float(log.x_sole[i])) for i in changes]
+    return Playback(fps=float(fps), speed=float(speed), t=t, q=q, side=side, x_sole=x_sole,
+                    cop=x_sole + log.cop[idx], push=push, push_point=push_point, footprints=footprints)
+
+
+def _pose(x: float, y: float, z: float, pitch: float = 0.0) -> np.ndarray:
+    """Homogeneous transform [m, rad]: rotation about y by ``pitch``, then translation."""
+    T = tf.rotation_matrix(pitch, [0.0, 1.0, 0.0])
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+class BipedScene:
+    """The biped and its overlays in one meshcat viewer.
+
+    Args:
+        biped: the robot (its URDF gives the visual geometry).
+        vis: a connected ``meshcat.Visualizer`` (e.g. ``LocalServer().visualizer``).
+        follow: move the camera along with the robot (else it stays at the start).
+    """
+
+    def __init__(self, biped: Biped, vis: meshcat.Visualizer, follow: bool = True):
+        self.biped = biped
+        self.vis = vis
+        self.follow = follow
+        self.geom_model = pin.buildGeomFromUrdf(biped.full, str(biped.urdf_path), pin.GeometryType.VISUAL)
+        self.robot = MeshcatVisualizer(biped.full, None, self.geom_model)
+        self.robot.initViewer(viewer=vis, open=False, loadModel=False)
+        self.robot.loadViewerModel(rootNodeName=ROBOT_NODE)
+
+    def node_names(self) -> dict[str, str]:
+        """Visual geometry name -> its meshcat path (below "/meshcat")."""
+        return {g.name: self.robot.getViewerNodeName(g, pin.GeometryType.VISUAL)
+                for g in self.geom_model.geometryObjects}
+
+    # -- static objects -----------------------------------------------------------
+    def _add_static(self, pb: Playback, arrow_length: float) -> None:
+        vis, foot = self.vis, self.biped.foot
+        vis["/Grid"].set_property("visible", False)
+        vis["/Axes"].set_property("visible", False)
+        x_lo = float(min(pb.q[:, 0].min(), pb.x_sole.min())) - 1.5
+        x_hi = float(max(pb.q[:, 0].max(), pb.x_sole.max())) + 1.5
+        vis[GROUND_NODE].set_object(mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOUR))
+        vis[GROUND_NODE].set_transform(_pose(0.5 * (x_lo + x_hi), 0.0, -0.01))
+        centre = 0.5 * (foot.heel_x + foot.toe_x)
+        for i, (_, x) in enumerate(pb.footprints):
+            node = vis[f"{FOOTPRINT_NODE}/{i}"]
+            node.set_object(mg.Box([foot.length, 0.12, 0.002]), mg.MeshLambertMaterial(color=FOOTPRINT_COLOUR))
+            node.set_transform(_pose(x + centre, 0.0, 0.001))
+        # Support foot: a bar from heel to toe with a marker at each end.
+        black = mg.MeshLambertMaterial(color=SUPPORT_COLOUR)
+        vis[f"{SUPPORT_NODE}/bar"].set_object(mg.Box([foot.length, 0.01, 0.006]), black)
+        vis[f"{SUPPORT_NODE}/bar"].set_transform(_pose(centre, 0.0, 0.003))
+        for name, x in (("heel", foot.heel_x), ("toe", foot.toe_x)):
+            vis[f"{SUPPORT_NODE}/{name}"].set_object(mg.Box([0.012, 0.03, 0.03]), black)
+            vis[f"{SUPPORT_NODE}/{name}"].set_transform(_pose(x, 0.0, 0.015))
+        vis[COP_NODE].set_object(mg.Sphere(0.018), mg.MeshLambertMaterial(color=COP_COLOUR))
+        # Arrow along local +x ending at the node's origin (the push point); meshcat's
+        # cylinder axis is its local y, hence the quarter turn about z.
+        red = mg.MeshLambertMaterial(color=PUSH_COLOUR)
+        head = min(0.08, 0.4 * arrow_length)
+        shaft = vis[f"{PUSH_NODE}/shaft"]
+        shaft.set_object(mg.Cylinder(arrow_length - head, radius=0.012), red)
+        shaft.set_transform(tf.translation_matrix([-arrow_length + 0.5 * (arrow_length - head), 0, 0])
+                            @ tf.rotation_matrix(-np.pi / 2, [0, 0, 1]))
+        tip = vis[f"{PUSH_NODE}/head"]
+        tip.set_object(mg.Cylinder(head, radiusTop=0.0, radiusBottom=0.035), red)
+        tip.set_transform(tf.translation_matrix([-0.5 * head, 0, 0]) @ tf.rotation_matrix(-np.pi / 2, [0, 0, 1]))
+
+    # -- per-frame poses ----------------------------------------------------------
+    @staticmethod
+    def root_transform(camera_x: float) -> np.ndarray:
+        """Pose of the world frame ("/meshcat") in the viewer when the camera aims at x = camera_x [m]."""
+        return tf.translation_matrix([-camera_x, 0.0, -CAMERA_HEIGHT])
+
+    def camera_x(self, pb: Playback) -> np.ndarray:
+        """The world x [m] the camera aims at in each frame."""
+        # A moving average of the trunk x over ~0.6 s of simulated time keeps the camera
+        # from bobbing with every step.
+        x = pb.q[:, 0]
+        if not self.follow:
+            return np.full_like(x, x[0])
+        half = max(1, int(round(0.3 / (pb.speed / pb.fps))))
+        padded = np.pad(x, half, mode="edge")
+        return np.convolve(padded, np.ones(2 * half + 1) / (2 * half + 1), mode="valid")
+
+    def _overlay_frame(self, target, pb: Playback, k: int, camera_x: float) -> None:
+        """Send frame k's overlay poses to ``target`` (a Visualizer or an animation frame)."""
+        target[f"/meshcat/{SUPPORT_NODE}"].set_transform(_pose(pb.x_sole[k], OVERLAY_Y, 0.0))
+        cop = pb.cop[k]
+        target[f"/meshcat/{COP_NODE}"].set_transform(_pose(cop if np.isfinite(cop) else pb.x_sole[k],
+                                                           OVERLAY_Y, 0.018))
+        fx, fz = pb.push[k]
+        target[f"/meshcat/{PUSH_NODE}"].set_transform(
+            _pose(pb.push_point[k, 0], OVERLAY_Y, pb.push_point[k, 1], np.arctan2(-fz, fx)))
+        target[ROOT_NODE].set_transform(self.root_transform(camera_x))
+
+    def load(self, pb: Playback, play: bool = True, arrow_scale: float = 1e-3) -> Animation:
+        """Draw the scene and send the whole playback as one meshcat animation.
+
+        Args:
+            play: start playing as soon as a browser shows it.
+            arrow_scale: arrow length per newton of the run's largest push [m/N] (clamped
+                to [0.15, 0.8] m; the push is constant while it acts).
+        """
+        peak = float(np.max(np.linalg.norm(pb.push, axis=1)))
+        self._add_static(pb, float(np.clip(peak * arrow_scale, 0.15, 0.8)))
+        # The camera sits CAMERA_DISTANCE in front of its target, looking along +y (the
+        # "rotated" node is three.js's y-up frame: its +z is the world's -y).
+        self.vis[f"{CAMERA_NODE}/rotated/<object>"].set_property("position", [0.0, 0.0, CAMERA_DISTANCE])
+        camera_x = self.camera_x(pb)
+        self.show_frame(pb, 0, camera_x[0])
+        anim = Animation(default_framerate=pb.fps)
+        for k in range(pb.n_frames):
+            with anim.at_frame(self.vis, k) as frame:
+                self._robot_frame(frame, pb.q[k])
+                self._overlay_frame(frame, pb, k, camera_x[k])
+        # Visibility tracks only where it changes (plus both ends), to keep the file small.
+        shown = {PUSH_NODE: np.linalg.norm(pb.push, axis=1) > 0, COP_NODE: np.isfinite(pb.cop)}
+        for i, (t_on, _) in enumerate(pb.footprints):
+            shown[f"{FOOTPRINT_NODE}/{i}"] = pb.t >= t_on - 1e-12
+        for node, flags in shown.items():
+            # A change at frame k is keyed half a frame early: boolean tracks are stepwise, and
+            # a seek to frame k's time (rounded to float32 in three.js) then lands clearly after it.
+            keys = [(0.0, flags[0]), (float(pb.n_frames - 1), flags[-1])]
+            keys += [(k - 0.5, flags[k]) for k in np.flatnonzero(flags[1:] != flags[:-1]) + 1]
+            for k, value in keys:
+                with anim.at_frame(self.vis, k) as frame:
+                    frame[f"/meshcat/{node}"].set_property("visible", "boolean", bool(value))
+            self.vis[node].set_property("visible", bool(flags[0]))
+        self.vis.set_animation(anim, play=play, repetitions=1)
+        return anim
+
+    def _robot_frame(self, target, q: np.ndarray) -> None:
+        # Pinocchio's visualizer writes through self.robot.viewer; pointing it at an animation
+        # frame records the link poses as keyframes instead of sending them.
+        real = self.robot.viewer
+        self.robot.viewer = target
+        try:
+            self.robot.display(q)
+        finally:
+            self.robot.viewer = real
+
+    def show_frame(self, pb: Playback, k: int, camera_x: float | None = None) -> None:
+        """Pose the scene at frame k directly (no animation)."""
+        self.robot.display(pb.q[k])
+        self._overlay_frame(self.vis, pb, k, float(pb.q[k, 0]) if camera_x is None else camera_x)
+
+
+class LocalServer:
+    """A meshcat server on 127.0.0.1 (``planar_biped.meshcat_server``) and a client connected to it.
+
+    Use as a context manager, or call ``close()``: the server process is stopped on close,
+    on Ctrl-C in the caller (the finally clause / ``with`` exit) and, should the caller be
+    killed outright, by the server itself when it sees its parent die.
+
+    Args:
+        timeout: seconds to wait for the server to report its URLs.
+    """
+
+    def __init__(self, timeout: float = 20.0):
+        env = dict(os.environ)
+        env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parent.parent), env.get("PYTHONPATH", "")])
+        self.process = subprocess.Popen(
+            [sys.executable, "-u", "-m", "planar_biped.meshcat_server", "--parent", str(os.getpid())],
+            # Unbuffered: select() sees the pipe, not Python's buffer, so no line may hide in one.
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, bufsize=0)
+        try:
+            urls = self._read_urls(timeout)
+            self.zmq_url, self.web_url = urls["zmq_url"], urls["web_url"]
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; callers decide
+                self.visualizer = meshcat.Visualizer(zmq_url=self.zmq_url)
+        except BaseException:
+            self._stop()
+            raise
+
+    def _read_urls(self, timeout: float) -> dict[str, str]:
+        urls: dict[str, str] = {}
+        assert self.process.stdout is not None
+        while len(urls) < 2:
+            ready, _, _ = select.select([self.process.stdout], [], [], timeout)
+            line = self.process.stdout.readline().decode() if ready else ""
+            if not line:
+                raise RuntimeError(f"the meshcat server did not start (exit code {self.process.poll()})")
+            key, _, value = line.strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+        return urls
+
+    def _stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        if self.process.stdout is not None:
+            self.process.stdout.close()
+
+    def close(self) -> None:
+        """Disconnect and stop the server (idempotent)."""
+        window = getattr(getattr(self, "visualizer", None), "window", None)
+        if window is not None:
+            window.zmq_socket.close(linger=0)
+        self._stop()
+
+    def __enter__(self) -> LocalServer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def scene_html(scene: BipedScene) -> str:
+    """The standalone HTML page (viewer code and animation inlined) of a loaded scene."""
+    return scene.vis.static_html()
+
+
+def write_html(biped: Biped, log: SimLog, path: str | Path, fps: float = 60.0, speed: float = 1.0,
+               follow: bool = True) -> Playback:
+    """Write ``log`` as a standalone HTML animation to ``path``; no server is needed to view it.
+
+    A local meshcat server is run while the file is made (meshcat assembles the page).
+    """
+    pb = resample(biped, log, fps=fps, speed=speed)
+    path = Path(path)
+    with LocalServer() as server:
+        scene = BipedScene(biped, server.visualizer, follow=follow)
+        scene.load(pb)
+        path.write_text(scene_html(scene), encoding="utf-8")
+    return pb
+
+
+def collapse_log(biped: Biped, duration: float = 0.6, push: float = 300.0) -> SimLog:
+    """A short deterministic log needing no reference family: zero torques from a bent-knee
+    stance, a forward push of ``push`` [N] at the trunk COM from 0.1 s to 0.15 s, one touchdown.
+
+    Meant for checking the viewer (``scripts/play.py --run collapse``, the browser test).
+    """
+    q1 = np.array([0.1, 0.2, -0.3, -0.35, 0.6])  # [rad]: trunk upright, swing foot 1.7 cm up
+    sim = Simulator(biped, ConstantTorque(), (Push(push, 0.1, 0.05),) if push > 0 else ())
+    return sim.run(State("left", 0.0, q1, np.zeros(5)), duration)
