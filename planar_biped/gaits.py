@@ -41,6 +41,9 @@ RELABEL_POSITION = np.array([SWING_ANKLE_ROW, [0, 0, 0, 0, 1], [0, 0, 0, 1, 0], 
 #: A constraint is reported active when its slack is below this, in its own unit.
 ACTIVE_SLACK = 1e-6
 _MAX_EXCHANGES = 8
+#: IPOPT converges in 20-60 iterations on these problems; a start that needs more has
+#: wandered off, and the next deterministic start is cheaper than waiting.
+_MAX_ITER = 300
 #: Range of the free duration of the preferred gait [s].
 _DURATION_BOUNDS = (0.15, 1.5)
 #: Deterministic initial durations [s] of the preferred gait's restarts.
@@ -269,7 +272,7 @@ class GaitOptimiser:
         n_ineq = path.numel() + ineq.numel()
         nlp = {"x": x, "f": cost, "g": g, "p": p}
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": cfg.tol, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": 1000,
+                "ipopt.tol": cfg.tol, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": _MAX_ITER,
                 "ipopt.bound_relax_factor": 0.0}
         if warm:
             # Exchange rounds restart next to the previous optimum: keep its multipliers.
