@@ -64,14 +64,15 @@ def figure4(biped: Biped, family: Family, path: str | Path, frames: int = 9) -> 
     ax1.set_xlabel("x [m]")
     ax1.set_ylabel("z [m]")
     lengths = sorted(x.step_length for x in family.gaits)
-    for L in lengths:
-        x0 = 3.0 * (L - lengths[0]) / (lengths[-1] - lengths[0]) * 1.0
-        c = cmap((L - lengths[0]) / (lengths[-1] - lengths[0]))
-        for t in (0.0, family.T_star / 2, family.T_star):
-            _draw(ax2, stick_points(biped, family.positions(L, t), x_sole=x0), c, alpha=0.35 + 0.65 * (t > 0))
-        ax2.text(x0, -0.12, f"{L:.3f}", ha="center", fontsize=8)
+    spacing = 1.0  # [m] between the drawings of successive step lengths
+    for n, L in enumerate(lengths):
+        x0 = spacing * n
+        c = cmap(n / (len(lengths) - 1))
+        for t, alpha in ((family.T_star / 2, 0.4), (family.T_star, 1.0)):
+            _draw(ax2, stick_points(biped, family.positions(L, t), x_sole=x0), c, alpha=alpha)
+        ax2.text(x0 + L / 2, -0.15, f"p1 = {L:.3f}", ha="center", fontsize=8)
     ax2.axhline(0.0, color="k", lw=0.8)
-    ax2.set_title("(b) family q1d(p1, p2) at p2 = 0, T*/2, T* for the nine step lengths p1 [m] (labels)")
+    ax2.set_title("(b) family q1d(p1, p2) at p2 = T*/2 (faded) and T* (touchdown) for the nine step lengths")
     ax2.set_aspect("equal")
     ax2.set_xlabel("x [m] (each step drawn at its own offset)")
     ax2.set_ylabel("z [m]")
