@@ -186,6 +186,9 @@ class BipedScene:
         vis, foot = self.vis, self.biped.foot
         vis["/Grid"].set_property("visible", False)
         vis["/Axes"].set_property("visible", False)
+        # A grey background: meshcat's default blue gradient has the trunk's hue.
+        vis["/Background"].set_property("top_color", [0.96, 0.96, 0.96])
+        vis["/Background"].set_property("bottom_color", [0.78, 0.78, 0.80])
         x_lo = float(min(pb.q[:, 0].min(), pb.x_sole.min())) - 1.5
         x_hi = float(max(pb.q[:, 0].max(), pb.x_sole.max())) + 1.5
         vis[GROUND_NODE].set_object(mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOUR))
