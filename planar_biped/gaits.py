@@ -38,6 +38,10 @@ NCOEF = DEGREE + 1
 #: Relabelling of the legs at impact as a matrix: q1(0) = RELABEL_POSITION @ q1(T).
 RELABEL_POSITION = np.array([SWING_ANKLE_ROW, [0, 0, 0, 0, 1], [0, 0, 0, 1, 0], [0, 0, 1, 0, 0],
                              [0, 1, 0, 0, 0]], dtype=float)
+#: Enforced path rows keep this many check tolerances of slack (see ``_solver``).
+_BACKOFF = 10.0
+#: Exchange points come in blocks of this many NLP parameters.
+_SLOTS = 48
 #: A constraint is reported active when its slack is below this, in its own unit.
 ACTIVE_SLACK = 1e-6
 _MAX_EXCHANGES = 8
@@ -281,6 +285,9 @@ class GaitOptimiser:
         solver = ca.nlpsol(f"gait_{kind}_{n_extra}_{int(warm)}", "ipopt", nlp, opts)
         lbg = np.concatenate([np.full(n_ineq, -np.inf), np.zeros(eq.numel())])
         ubg = np.zeros(g.numel())
+        # Back the path rows off by the check tolerance: a peak found next to an enforced
+        # point then has that much room, and the exchange rounds terminate.
+        ubg[: path.numel()] = -_BACKOFF * cfg.tol
         entry = (solver, lbg, ubg, terminal, names, path.numel() - n_extra * len(_Constraints.PATH))
         self._solvers[key] = entry
         return entry
@@ -367,9 +374,10 @@ class GaitOptimiser:
         extras: list[float] = []  # exchange points, in order of arrival
         lam_g = lam_x = None
         for exchange in range(_MAX_EXCHANGES + 1):
-            # Pad the exchange points to a multiple of 8 (fewer solvers to build) with the
+            # Pad the exchange points to a multiple of _SLOTS (building a solver costs more
+            # than solving it, so few sizes are built) with the
             # node of most slack, whose duplicate rows cannot make the constraints degenerate.
-            slots = -(-len(extras) // 8) * 8
+            slots = 0 if not extras else -(-len(extras) // _SLOTS) * _SLOTS
             pad = [self._slackest_node(x0)] * (slots - len(extras))
             solver, lbg, ubg, terminal, ineq_names, nbase_rows = self._solver(kind, slots, exchange > 0)
             args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
@@ -393,9 +401,14 @@ class GaitOptimiser:
             lam_g = (lg[:nbase_rows], lg[nbase_rows: nbase_rows + n_real], lg[nbase_rows + slots * nrow:])
             C, T = self._unpack(x0)
             rows = self.path_rows(C, T, self.check_points)
-            worst = rows.max(axis=1)
+            peaks, peak_values = self._refined_peaks(C, T, rows)
+            worst = np.concatenate([rows.max(axis=1), peak_values])
             known = set(extras) | set(self.base_points)
-            bad = [s for s in _violation_peaks(self.check_points, rows, cfg.tol) if s not in known]
+            # A violated peak joins the enforced set with a small cluster around it: the
+            # peak still drifts as the solution changes, and the cluster keeps it pinned.
+            h = self.check_points[1] - self.check_points[0]
+            bad = sorted({float(np.clip(s + d, 0.0, 1.0)) for s, v in zip(peaks, peak_values, strict=True)
+                          if v > cfg.tol for d in (0.0, -h / 8, h / 8, -h / 64, h / 64)} - known)
             if worst.max() <= cfg.tol:
                 break
             if not bad:
@@ -408,7 +421,7 @@ class GaitOptimiser:
         ineq, _, record = (np.array(v).ravel() for v in terminal(x0, step_length))
         vel_end, Lam = record[:2], record[2:4]
         enforced = np.concatenate([self.base_points, extras])
-        all_rows = np.concatenate([rows, self.path_rows(C, T, enforced)])
+        all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
         active = [n for n, v in zip(_Constraints.PATH, slack, strict=True) if v > -ACTIVE_SLACK]
         active += [n for n, v in zip(ineq_names, ineq, strict=True) if v > -ACTIVE_SLACK]
@@ -423,17 +436,42 @@ class GaitOptimiser:
                     impulse=(float(Lam[0]), float(Lam[1])), exchanges=exchange,
                     enforced_points=len(enforced))
 
+    def _refined_peaks(self, C: np.ndarray, T: float, rows: np.ndarray,
+                       zooms: int = 3, points: int = 21) -> tuple[list[float], np.ndarray]:
+        """Every local maximum of every row along s, located between the check points.
+
+        A violation can peak between two check points (the CoP row overshoots by ~1e-4 N m
+        on a 400-point grid), so each grid maximum is refined by zooming on its bracket;
+        adding the refined peaks to the enforced set makes the constraints hold
+        continuously, not only on the grid.
+
+        Returns:
+            (s of each refined peak, the largest row value there).
+        """
+        grid = self.check_points
+        padded = np.pad(rows, ((1, 1), (0, 0)), constant_values=-np.inf)
+        is_max = np.isfinite(rows) & (rows >= padded[:-2]) & (rows >= padded[2:])
+        idx, row = np.nonzero(is_max)
+        if idx.size == 0:
+            return [], np.zeros(0)
+        h = grid[1] - grid[0]
+        lo, hi = np.clip(grid[idx] - h, 0.0, 1.0), np.clip(grid[idx] + h, 0.0, 1.0)
+        frac = np.linspace(0.0, 1.0, points)
+        for _ in range(zooms):
+            sub = lo[:, None] + (hi - lo)[:, None] * frac  # (candidates, points)
+            vals = self.path_rows(C, T, sub.ravel())[:, :].reshape(sub.shape + (rows.shape[1],))
+            vals = vals[np.arange(idx.size), :, row]
+            best = np.argmax(vals, axis=1)
+            centre = sub[np.arange(idx.size), best]
+            half = (hi - lo) / (points - 1)
+            lo, hi = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+        peaks = [float(x) for x in centre]
+        return peaks, self.path_rows(C, T, np.array(peaks)).max(axis=1)
+
     def _slackest_node(self, x: np.ndarray) -> float:
         C, T = self._unpack(x)
         interior = self.base_points[1:-1]
         return float(interior[np.argmin(self.path_rows(C, T, interior).max(axis=1))])
-
-
-def _violation_peaks(points: np.ndarray, rows: np.ndarray, tol: float) -> list[float]:
-    """The points where some row's violation above ``tol`` peaks along s (one per bump)."""
-    padded = np.pad(rows, ((1, 1), (0, 0)), constant_values=-np.inf)
-    peak = (rows > tol) & (rows >= padded[:-2]) & (rows >= padded[2:])
-    return sorted({float(s) for s in points[peak.any(axis=1)]})
 
 
 def _replace(gait: Gait, **changes) -> Gait:

@@ -1,0 +1,168 @@
+"""Optimal gaits: the CasADi dynamics equal Pinocchio's, and every gait is physical and periodic.
+
+The constraint checks recompute everything with Pinocchio (``StanceModel``) and the
+library's impact law, independently of the CasADi expressions the optimiser used.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from planar_biped.casadi_dynamics import PlanarTree, StanceFunctions
+from planar_biped.config import DEFAULT
+from planar_biped.errors import ParameterError, RobotModelError
+from planar_biped.family import load_family
+from planar_biped.gaits import optimize_fixed
+from planar_biped.impact import impact
+from planar_biped.model import _STANCE_SIGN, relabel_positions
+
+TOL = 1e-8
+
+
+@pytest.fixture(scope="module")
+def family(biped):
+    return load_family(biped=biped)
+
+
+@pytest.fixture(scope="module")
+def functions(biped):
+    return StanceFunctions(biped.stance["left"], _STANCE_SIGN, biped.foot.ankle_height)
+
+
+def _states(rng, n=6):
+    for _ in range(n):
+        yield rng.uniform(-0.8, 0.8, 5), rng.uniform(-3.0, 3.0, 5), rng.uniform(-20.0, 20.0, 5)
+
+
+def test_planar_rnea_equals_pinocchio_rnea(biped, rng):
+    model = biped.stance["left"].floating
+    data = model.createData()
+    tree = PlanarTree(model)
+    q, v, a = (ca.SX.sym(n, model.nv) for n in "qva")
+    rnea = ca.Function("rnea", [q, v, a], [tree.rnea(q, v, a)])
+    for _ in range(8):  # a moving base too: the composite PX-PZ-RY joint is exercised
+        qn, vn, an = rng.uniform(-1, 1, model.nq), rng.uniform(-3, 3, model.nv), rng.uniform(-20, 20, model.nv)
+        np.testing.assert_allclose(np.array(rnea(qn, vn, an)).ravel(), pin.rnea(model, data, qn, vn, an),
+                                   rtol=0, atol=1e-9)
+
+
+def test_casadi_torques_and_wrench_equal_stance_model(biped, functions, rng):
+    stance = biped.stance["left"]
+    for q1, dq1, ddq1 in _states(rng):
+        u, lam = stance.inverse_dynamics(q1, dq1, ddq1)
+        uc, lamc = functions.inverse_dynamics(q1, dq1, ddq1)
+        np.testing.assert_allclose(np.array(uc).ravel(), u, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(np.array(lamc).ravel(), lam, rtol=0, atol=1e-9)
+        pos, vel = stance.swing_foot(q1, dq1)
+        posc, velc = functions.swing_sole(q1, dq1)
+        np.testing.assert_allclose(np.array(posc).ravel(), pos, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.array(velc).ravel(), vel, rtol=0, atol=1e-12)
+
+
+def test_casadi_impact_equals_impact_law(biped, functions, rng):
+    stance = biped.stance["left"]
+    for q1, dq1, _ in _states(rng):
+        ref = impact(stance, q1, dq1)
+        _, impulse, lift = functions.impact(q1, dq1)
+        np.testing.assert_allclose(functions.impact_velocity(q1, dq1), ref.dq1, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(impulse, ref.impulse, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(lift, ref.liftoff_velocity, rtol=0, atol=1e-9)
+
+
+def test_mass_matrix_is_pinocchio_crba(biped, functions, rng):
+    stance = biped.stance["left"]
+    for q1, _, _ in _states(rng, 3):
+        M = pin.crba(stance.floating, stance.floating.createData(), np.concatenate([np.zeros(3), _STANCE_SIGN * q1]))
+        M = np.triu(M) + np.triu(M, 1).T
+        np.testing.assert_allclose(np.array(functions.impact_terms(q1)[0]), M, rtol=0, atol=1e-9)
+
+
+def test_non_planar_model_is_refused():
+    model = pin.Model()
+    jid = model.addJoint(0, pin.JointModelRX(), pin.SE3.Identity(), "roll")
+    model.appendBodyToJoint(jid, pin.Inertia.Random(), pin.SE3.Identity())
+    with pytest.raises(RobotModelError, match="not planar|only support"):
+        PlanarTree(model)
+    tilted = pin.Model()
+    placement = pin.SE3(pin.utils.rpyToMatrix(0.3, 0.0, 0.0), np.zeros(3))
+    tilted.addJoint(0, pin.JointModelRY(), placement, "tilted")
+    with pytest.raises(RobotModelError, match="not planar"):
+        PlanarTree(tilted)
+
+
+def _dense_times(gait):
+    cfg = DEFAULT.gait
+    return np.linspace(0.0, gait.duration, cfg.check_factor * cfg.n_nodes * 10 + 1)  # 10x the optimiser's check
+
+
+@pytest.mark.parametrize("index", range(9))
+def test_every_constraint_holds_densely(biped, family, index):
+    gait = family.gaits[index]
+    cfg = DEFAULT.gait
+    stance = biped.stance["left"]
+    t = _dense_times(gait)
+    s = t / gait.duration
+    u, lam = gait.inverse_dynamics(biped, t)
+    G, g = biped.constraint_rows(cfg.cop_margin)
+    rows = np.hstack([u, lam]) @ G.T - g
+    assert rows.max() <= TOL, f"(9)-(10) violated by {rows.max():.3g} at t = {t[rows.max(axis=1).argmax()]:.4f} s"
+    assert np.all(np.abs(u) <= biped.torque_limit + TOL)
+    assert lam[:, 1].min() > 0.0  # unilateral, strictly
+    cop = -lam[:, 2] / lam[:, 1]
+    assert cop.min() >= biped.foot.heel_x + cfg.cop_margin - TOL
+    assert cop.max() <= biped.foot.toe_x - cfg.cop_margin + TOL
+    assert np.all(np.abs(lam[:, 0]) <= biped.contact.mu * lam[:, 1] + TOL)
+    q = gait.q(t)
+    pitch = np.array([stance.trunk_pitch(x) for x in q])
+    assert np.abs(pitch).max() <= cfg.trunk_limit + TOL
+    assert q[:, [1, 4]].min() >= biped.knee_min - TOL
+    heights = np.array([stance.swing_foot(x, np.zeros(5))[0][1] for x in q])
+    inner = (s > 0) & (s < 1)
+    assert np.all(heights[inner] >= cfg.clearance * 4 * s[inner] * (1 - s[inner]) - TOL)
+    # Touchdown: on the ground, one step ahead, moving down.
+    pos, vel = stance.swing_foot(*gait.end_state())
+    assert abs(pos[1]) < TOL and abs(pos[0] - gait.step_length) < TOL
+    assert vel[1] < 0.0
+    # The impact is physical: pushes, inside the cone, the old stance foot lifts off.
+    hit = impact(stance, *gait.end_state())
+    assert hit.violations(biped.contact.mu) == []
+    assert abs(hit.step - gait.step_length) < TOL
+    assert gait.max_violation <= TOL
+
+
+@pytest.mark.parametrize("index", range(9))
+def test_periodic_through_the_impact_law(biped, family, index):
+    gait = family.gaits[index]
+    q_end, dq_end = gait.end_state()
+    q0, dq0 = gait.start_state()
+    hit = impact(biped.stance["left"], q_end, dq_end)
+    np.testing.assert_allclose(q0, relabel_positions(q_end), rtol=0, atol=1e-8)
+    np.testing.assert_allclose(hit.q1, q0, rtol=0, atol=1e-8)
+    np.testing.assert_allclose(hit.dq1, dq0, rtol=0, atol=1e-8)
+
+
+def test_duration_of_the_family_is_the_preferred_one(family):
+    durations = [g.duration for g in family.gaits]
+    assert np.allclose(durations, family.T_star, atol=1e-12)
+    assert family.gaits[0].step_length == pytest.approx(DEFAULT.gait.speed * family.T_star, abs=1e-12)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("factor", [0.95, 1.05])
+def test_preferred_is_a_local_optimum(biped, family, factor):
+    """At 1 m/s, a step 5 % shorter or longer in time (and length) costs more."""
+    preferred = family.gaits[0]
+    T = factor * preferred.duration
+    other = optimize_fixed(biped, DEFAULT.gait.speed * T, T, init=preferred)
+    assert other.max_violation <= TOL
+    assert other.cost > preferred.cost + 1e-3
+
+
+def test_optimize_fixed_rejects_bad_input(biped):
+    with pytest.raises(ParameterError, match="duration"):
+        optimize_fixed(biped, 0.4, -0.1)
+    with pytest.raises(ParameterError, match="step length"):
+        optimize_fixed(biped, float("nan"), 0.4)
