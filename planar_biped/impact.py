@@ -38,6 +38,8 @@ _RELABEL = np.array([
     [0, 1, -1, 0, 0],
     [1, -1, 0, 0, 0],
 ], dtype=float)
+#: Stance-model velocity components kept in the impact solve: all but the base (foot) pitch.
+_KEEP = np.array([0, 1, 3, 4, 5, 6, 7])
 #: Linear map from (base pitch rate, stance-model joint rates) to the relabelled q1 rates.
 RELABEL_VELOCITY = _RELABEL @ _ABSOLUTE
 
@@ -93,14 +95,22 @@ def impact_solve(stance: StanceModel, q1: np.ndarray,
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacement(model, data, stance._swing_ankle)
     J = pin.getFrameJacobian(model, data, stance._swing_ankle, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
-    n = model.nv
+    # The massless stance foot can spin about its ankle without moving any mass, so M is
+    # singular along that direction and so is the KKT matrix.  The foot is slaved flat
+    # after the impact, so pin its pitch (drop the base pitch) and solve for the rest.
+    keep = _KEEP
+    Mk = M[np.ix_(keep, keep)]
+    Jk = J[:, keep]
+    n = len(keep)
     kkt = np.zeros((n + 2, n + 2))
-    kkt[:n, :n] = M
-    kkt[:n, n:] = -J.T
-    kkt[n:, :n] = J
-    rhs = np.concatenate([M @ v_minus, np.zeros(2)])
+    kkt[:n, :n] = Mk
+    kkt[:n, n:] = -Jk.T
+    kkt[n:, :n] = Jk
+    rhs = np.concatenate([Mk @ v_minus[keep], np.zeros(2)])
     sol = np.linalg.solve(kkt, rhs)
-    return v_minus, sol[:n], sol[n:], M
+    v_plus = np.zeros_like(v_minus)
+    v_plus[keep] = sol[:n]
+    return v_minus, v_plus, sol[n:], M
 
 
 def impact(stance: StanceModel, q1, dq1) -> ImpactResult:

@@ -162,7 +162,7 @@ class SimLog:
 
     def fell(self) -> Event | None:
         """The first fall or scuff, if any."""
-        return next((e for e in self.events if e.kind in ("fall", "scuff", "impact_invalid")), None)
+        return next((e for e in self.events if e.kind in ("fall", "scuff")), None)
 
 
 class Simulator:
@@ -311,8 +311,9 @@ class Simulator:
                                                            "energy_loss": result.energy_loss}))
                 problems = result.violations(self.biped.contact.mu)
                 if problems:
+                    # A physical check, reported like a violation of (11), not a fall: e.g. an
+                    # impulse on the friction cone's edge leaves it under a tiny tracking error.
                     log.events.append(Event(t_c, "impact_invalid", {"why": problems}))
-                    fallen = True
                 side = other_side(side)
                 stance = self.biped.stance[side]
                 x_sole += result.step

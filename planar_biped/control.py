@@ -1,0 +1,325 @@
+"""The adaptive tracking controller: computed torque (13)-(14), regulation (16), QP (17).
+
+Each tick the controller
+
+1. advances the family parameters p = (p1 step length [m], p2 virtual time [s]) with the
+   p_ddot it chose last tick (p lives only inside the controller, section 4.3);
+2. writes the PD law (14) as v = J p_ddot + c, affine in p_ddot;
+3. writes the torques (13) and the contact wrench they command, through the reduced
+   model (7)-(8), as affine maps of p_ddot, so that (15) is ``C p_ddot <= d``;
+4. picks p_ddot closest to the regulation (16) subject to (15) with ProxSuite (17);
+5. returns u = M'_1 v + N'_1 q1d + G'_1.
+
+The QP is built once per controller and updated and warm-started every tick
+(``AccelerationQP``).  When it is infeasible the controller takes the least-violating
+p_ddot of a slack QP (also built once), flags the tick and carries on.
+
+Holding torques for a tick (zero-order hold) lags a continuous computed-torque law by
+half a tick.  With ``ControlConfig.zoh_midpoint`` the law is evaluated at the middle of
+the hold interval, on the state predicted from the last commanded acceleration; this
+removes the first-order error (tracking error ~1e-4 rad -> ~1e-6 rad at 1 kHz).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from proxsuite import proxqp
+
+from .config import DEFAULT, ControlConfig
+from .errors import ParameterError
+from .impact import ImpactResult
+from .model import NQ1, Biped
+
+STRATEGIES = ("none", "p1", "p2", "both")
+#: Which components of p_ddot the QP chooses, per strategy (the rest follow (16)).
+_FREE = {"none": (), "p1": (0,), "p2": (1,), "both": (0, 1)}
+_INF = 1e20
+
+
+def check_strategy(strategy: str) -> str:
+    if strategy not in STRATEGIES:
+        raise ParameterError(f"unknown strategy {strategy!r}: choose one of {', '.join(STRATEGIES)}")
+    return strategy
+
+
+@dataclass
+class QPResult:
+    """Outcome of one solve of (17).
+
+    Attributes:
+        x: chosen free components of p_ddot.
+        status: 'solved', 'relaxed' (least-violating fallback) or 'unconstrained'.
+        iterations: ProxSuite iterations.
+        violation: largest violation of the QP's rows by x (0 when solved).
+    """
+
+    x: np.ndarray
+    status: str
+    iterations: int
+    violation: float
+
+
+class AccelerationQP:
+    """min ||x - x_ref||^2 s.t. C x <= d (17), built once, updated every tick.
+
+    A slack twin, min ||s||^2 + eps ||x - x_ref||^2 s.t. C x - s <= d, s >= 0, is built
+    once too and used only when (17) is infeasible: it returns the least-violating x.
+    """
+
+    #: ProxSuite absolute tolerance on the KKT residuals; solutions stay within ~1e-8 of the exact one.
+    EPS = 1e-9
+    #: Weight of the regulation in the slack problem, small so violations dominate.
+    SLACK_REG = 1e-6
+
+    def __init__(self, n: int, n_in: int):
+        self.n, self.n_in = n, n_in
+        self.qp = proxqp.dense.QP(n, 0, n_in)
+        self._configure(self.qp)
+        self._first = True
+        m = n + n_in
+        self.slack = proxqp.dense.QP(m, 0, 2 * n_in)
+        self._configure(self.slack)
+        self._H_slack = np.diag(np.concatenate([np.full(n, self.SLACK_REG), np.ones(n_in)]))
+        self._C_slack = np.zeros((2 * n_in, m))
+        self._C_slack[:n_in, n:] = -np.eye(n_in)
+        self._C_slack[n_in:, n:] = -np.eye(n_in)
+        self._d_slack = np.zeros(2 * n_in)
+        self._slack_first = True
+        self._lower = np.full(n_in, -_INF)
+
+    def _configure(self, qp) -> None:
+        qp.settings.eps_abs = self.EPS
+        qp.settings.eps_rel = 0.0
+        # The KKT residuals alone let x sit slightly inside an active row (complementarity
+        # unchecked); the duality gap closes that.
+        qp.settings.check_duality_gap = True
+        qp.settings.eps_duality_gap_abs = self.EPS
+        qp.settings.eps_duality_gap_rel = 0.0
+        qp.settings.max_iter = 100
+        qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.settings.verbose = False
+
+    def solve(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
+        """Solve (17) for this tick's rows; never raises on infeasibility."""
+        g = -x_ref
+        if self._first:
+            self.qp.init(np.eye(self.n), g, None, None, C, self._lower, d)
+            self._first = False
+        else:
+            self.qp.update(g=g, C=C, u=d, update_preconditioner=False)
+        self.qp.solve()
+        if not self._accept(C, d):
+            # Warm starts from a very different active set can stall ProxSuite (seen: 7906
+            # iterations on a QP with no active row); a cold start solves those in a few.
+            self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.qp.solve()
+            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            if not self._accept(C, d):
+                return self._least_violating(x_ref, C, d)
+        res = self.qp.results
+        return QPResult(res.x.copy(), "solved", int(res.info.iter), 0.0)
+
+    def _accept(self, C: np.ndarray, d: np.ndarray) -> bool:
+        res = self.qp.results
+        violation = float(np.max(C @ res.x - d, initial=0.0))
+        return res.info.status == proxqp.PROXQP_SOLVED and violation <= 1e-7 * (1.0 + float(np.max(np.abs(d))))
+
+    def _least_violating(self, x_ref, C, d) -> QPResult:
+        n = self.n
+        g = np.concatenate([-self.SLACK_REG * x_ref, np.zeros(self.n_in)])
+        self._C_slack[: self.n_in, :n] = C
+        self._d_slack[: self.n_in] = d
+        lower = np.full(2 * self.n_in, -_INF)
+        if self._slack_first:
+            self.slack.init(self._H_slack, g, None, None, self._C_slack, lower, self._d_slack)
+            self._slack_first = False
+        else:
+            self.slack.update(g=g, C=self._C_slack, u=self._d_slack, update_preconditioner=False)
+        self.slack.solve()
+        res = self.slack.results
+        x = res.x[:n].copy()
+        return QPResult(x, "relaxed", int(res.info.iter), float(np.max(C @ x - d, initial=0.0)))
+
+    def kkt_residual(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> dict[str, float]:
+        """KKT residuals of the last solution of (17): stationarity, feasibility, sign, complementarity."""
+        x, z = self.qp.results.x, self.qp.results.z
+        return {"stationarity": float(np.max(np.abs(x - x_ref + C.T @ z))),
+                "primal": float(np.max(C @ x - d, initial=0.0)),
+                "dual_sign": float(max(0.0, -np.min(z))),
+                "complementarity": float(np.max(np.abs(z * (C @ x - d))))}
+
+
+class AdaptiveController:
+    """Tracks the family q1d(p) and adapts p tick by tick (sections 4.3, 5).
+
+    The PD law (14) is written v = q1d_ddot - K (q1 - q1d) - Lambda (q1_dot - q1d_dot)
+    with K = omega_n^2 and Lambda = 2 omega_n (positive gains; the paper folds the signs
+    into K and Lambda).
+
+    Args:
+        biped: the robot.
+        family: the reference family; needs ``evaluate(p, dp) -> (q1d, J, n)``,
+            ``p1_star``, ``T_star`` and ``domain``.
+        strategy: 'none' (p_ddot = 0, pure tracking), 'p1', 'p2' or 'both'.
+        config: gains and margins.
+        dt: control period [s], to know the length of the hold interval.
+    """
+
+    #: Fixed-point passes for the mid-interval state (each is a few vector operations).
+    ZOH_ITERATIONS = 3
+
+    def __init__(self, biped: Biped, family, strategy: str = "both", config: ControlConfig = DEFAULT.control,
+                 dt: float = DEFAULT.sim.dt):
+        self.biped = biped
+        self.family = family
+        self.strategy = check_strategy(strategy)
+        self.config = config
+        self.dt = dt
+        lo, hi = config.p1_domain
+        (f_lo, f_hi), _ = family.domain
+        if not (f_lo - 1e-12 <= lo < hi <= f_hi + 1e-12):
+            raise ParameterError(f"p1_domain {config.p1_domain} must lie inside the family's [{f_lo}, {f_hi}] m")
+        self.kp = config.omega_n**2
+        self.kd = 2.0 * config.omega_n
+        G, g = biped.constraint_rows(config.cop_margin)
+        self._G_nominal, self._g_nominal = biped.constraint_rows(0.0)
+        # Rows over p_ddot: the 15 rows of (15), then p1's domain (2) and the smallest pace (1).
+        self._G, self._g = G, g
+        self.free = _FREE[self.strategy]
+        # Extra rows beyond (15): p1's domain (2, when p1 is free), the smallest pace (1, when p2 is).
+        self._n_extra = 2 * (0 in self.free) + (1 in self.free)
+        self.qp = AccelerationQP(len(self.free), G.shape[0] + self._n_extra) if self.free else None
+        self.p1_ref = family.p1_star
+        #: Set to a list to record every QP (x_ref, C, d) solved, e.g. to benchmark solvers.
+        self.qp_recorder: list | None = None
+        self.reset()
+
+    # -- state of the parameters p ----------------------------------------------------
+    def reset(self, p: np.ndarray | None = None, dp: np.ndarray | None = None, t: float = 0.0) -> None:
+        """Start on the preferred motion, p = (p1*, 0), dp = (0, 1), unless told otherwise."""
+        self.p = np.array([self.family.p1_star, 0.0]) if p is None else np.array(p, dtype=float)
+        self.dp = np.array([0.0, 1.0]) if dp is None else np.array(dp, dtype=float)
+        self.ddp = np.zeros(2)
+        self._t_last = t
+        self._v_last: np.ndarray | None = None
+        self._info = {"p": self.p.copy(), "dp": self.dp.copy(), "ddp": self.ddp.copy(), "qp_status": 0,
+                      "tracking_error": 0.0, "commanded_violation": 0.0, "commanded_cop": 0.0,
+                      "commanded_wrench": np.zeros(3), "commanded_u": np.zeros(NQ1)}
+
+    def set_reference(self, p1_ref: float) -> None:
+        """Move the step-length reference of (16), e.g. to avoid a hole (section 5.2)."""
+        lo, hi = self.config.p1_domain
+        if not (np.isfinite(p1_ref) and lo <= p1_ref <= hi):
+            raise ParameterError(f"p1 reference {p1_ref} m is outside the family's domain [{lo}, {hi}] m")
+        self.p1_ref = float(p1_ref)
+
+    def regulation(self) -> np.ndarray:
+        """The PD regulation (16) of the walking parameters towards (p1_ref, p2_dot = 1)."""
+        c = self.config
+        return np.array([-c.k1 * (self.p[0] - self.p1_ref) - c.k2 * self.dp[0], -c.k3 * (self.dp[1] - 1.0)])
+
+    def on_impact(self, t: float, state, result: ImpactResult) -> None:
+        self._advance(t)
+        self.p[1] = 0.0  # a new step: the virtual time restarts
+        self._v_last = None
+
+    def _advance(self, t: float) -> None:
+        h = t - self._t_last
+        if h > 0.0:
+            self.p += h * self.dp + 0.5 * h * h * self.ddp
+            self.dp += h * self.ddp
+            self._t_last = t
+        lo, hi = self.config.p1_domain
+        self.p[0] = min(max(self.p[0], lo), hi)
+
+    # -- one tick -------------------------------------------------------------------------
+    def torque(self, t: float, state) -> np.ndarray:
+        self._advance(t)
+        q, dq = state.q1, state.dq1
+        stance = self.biped.stance[state.side]
+        # Middle of this hold interval (13)-(14) are evaluated at, see the module docstring.
+        h = 0.0
+        if self.config.zoh_midpoint:
+            t_next = (np.floor(t / self.dt + 1e-9) + 1.0) * self.dt
+            h = 0.5 * (t_next - t)
+        p_mid = self.p + h * self.dp + 0.5 * h * h * self.ddp
+        dp_mid = self.dp + h * self.ddp
+        qd, J, n = self.family.evaluate(p_mid, dp_mid)
+        # (14) at the middle of the interval: v = J p_ddot + c, c = n + K(q - q1d) + Lambda(dq - J dp).
+        # The mid-interval state depends on v itself: a short fixed-point iteration from the
+        # last commanded v (the previous p_ddot kept) settles it.
+        ff = n + self.kd * (J @ dp_mid)
+        q_mid, dq_mid = q, dq
+        c = ff - self.kp * (q - qd) - self.kd * dq
+        if h > 0.0:
+            v_guess = J @ self.ddp + c if self._v_last is None else self._v_last
+            for _ in range(self.ZOH_ITERATIONS):
+                q_mid = q + h * dq + 0.5 * h * h * v_guess
+                dq_mid = dq + h * v_guess
+                c = ff - self.kp * (q_mid - qd) - self.kd * dq_mid
+                v_guess = J @ self.ddp + c
+        rd = stance.reduced_dynamics(q_mid, dq_mid)
+        # [u; lambda] = W v + w, then (15): G W J p_ddot <= g - G (W c + w)
+        W = np.vstack([rd.M1, rd.M2])
+        w = np.concatenate([rd.h1, rd.h2])
+        WJ = W @ J
+        base = W @ c + w
+        ddp_x = self.regulation()
+        ddp = ddp_x.copy()
+        status = 0
+        if self.free:
+            ddp, status = self._solve_qp(ddp_x, WJ, base)
+        elif self.strategy == "none":
+            ddp = np.zeros(2)
+        v = J @ ddp + c
+        command = WJ @ ddp + base
+        u = command[:NQ1]
+        self.ddp = ddp
+        self._v_last = v
+        qd_now, _, _ = self.family.evaluate(self.p, self.dp)
+        wrench = command[NQ1:]
+        self._info = {"p": self.p.copy(), "dp": self.dp.copy(), "ddp": ddp.copy(), "qp_status": status,
+                      "tracking_error": float(np.max(np.abs(q - qd_now))),
+                      "commanded_violation": float(np.max(self._G_nominal @ command - self._g_nominal)),
+                      "commanded_cop": self.biped.cop(wrench), "commanded_wrench": wrench.copy(),
+                      "commanded_u": u.copy()}
+        return u
+
+    def _solve_qp(self, ddp_x: np.ndarray, WJ: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, int]:
+        free = list(self.free)
+        fixed = [i for i in (0, 1) if i not in free]
+        A = self._G @ WJ
+        rhs = self._g - self._G @ base
+        if fixed:
+            rhs = rhs - A[:, fixed] @ ddp_x[fixed]
+        cfg = self.config
+        k = cfg.domain_rate
+        lo, hi = cfg.p1_domain
+        extra_C = np.zeros((self._n_extra, len(free)))
+        extra_d = np.zeros(self._n_extra)
+        row = 0
+        if 0 in free:
+            # Second-order barrier: p1 approaches a domain edge at most critically damped.
+            j = free.index(0)
+            extra_C[0, j], extra_d[0] = 1.0, k * k * (hi - self.p[0]) - 2 * k * self.dp[0]
+            extra_C[1, j], extra_d[1] = -1.0, -(k * k * (lo - self.p[0]) - 2 * k * self.dp[0])
+            row = 2
+        if 1 in free:
+            j = free.index(1)
+            extra_C[row, j], extra_d[row] = -1.0, -k * (cfg.min_pace - self.dp[1])
+        C = np.vstack([A[:, free], extra_C])
+        d = np.concatenate([rhs, extra_d])
+        if self.qp_recorder is not None:
+            self.qp_recorder.append((ddp_x[free].copy(), C.copy(), d.copy()))
+        result = self.qp.solve(ddp_x[free], C, d)
+        ddp = ddp_x.copy()
+        ddp[free] = result.x
+        self.last_qp = result
+        return ddp, 1 if result.status == "solved" else 2
+
+    def info(self) -> dict:
+        """Per-tick values for the log: p, dp, ddp, QP status (0 none, 1 solved, 2 relaxed),
+        tracking error [rad], commanded wrench/torques and their worst violation of (11)."""
+        return self._info

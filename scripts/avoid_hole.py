@@ -1,0 +1,59 @@
+#!/usr/bin/env python
+"""Avoid a hole (section 5.2): lengthen the step by --delta from the start of the 3rd step.
+
+Runs the paper's choice (the reference of (16) moves from p1* to p1* + delta) and, for
+comparison, the alternative it argues against (p1 itself switched instantaneously).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from planar_biped.errors import PlanarBipedError
+from planar_biped.experiments import hole_run
+
+
+def _summary(result) -> dict:
+    return {"mode": result.mode, "delta": result.delta, "p1_target": result.p1_target,
+            "p1_final": result.p1_final, "convergence_seconds": result.convergence_seconds,
+            "violations": result.violations, "tracking_error_rad": result.tracking_error_rad,
+            "fell": result.fell}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--delta", type=float, default=0.10, help="step-length change [m] (default +0.10)")
+    parser.add_argument("--steps", type=int, default=8, help="steps to simulate (default 8)")
+    parser.add_argument("--strategy", default="both", choices=("none", "p1", "p2", "both"))
+    parser.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    parser.add_argument("--figure", metavar="PATH", help="write the paper's figure 8 (PNG)")
+    args = parser.parse_args(argv)
+    try:
+        smooth = hole_run(args.delta, "reference", args.steps, args.strategy)
+        instant = hole_run(args.delta, "instant", args.steps, args.strategy)
+    except PlanarBipedError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for r in (smooth, instant):
+        err = r.tracking_error_rad
+        print(f"{r.mode:>9}: p1 {r.p1_final:.4f} m (target {r.p1_target:.4f}), converged in "
+              f"{r.convergence_seconds:.3f} s, {r.violations} violating ticks, tracking error "
+              f"{err['between_impacts']:.2e} rad between impacts, {err['at_impacts']:.2e} rad at impacts"
+              + (f", FELL: {r.fell}" if r.fell else ""))
+    if args.figure:
+        from planar_biped.plots import figure_hole
+
+        figure_hole(smooth, args.figure)
+        print(f"wrote {args.figure}")
+    if args.json:
+        payload = _summary(smooth)
+        payload["instant_switch"] = _summary(instant)
+        with open(args.json, "w") as fh:
+            json.dump(payload, fh, indent=2)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

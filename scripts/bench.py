@@ -1,0 +1,101 @@
+#!/usr/bin/env python
+"""Measure the control loop: model, QP, controller tick, simulator, push trial, sweep, gaits.
+
+Every timing is the median (and the 10-90 % spread) over repeated measurements; the JSON
+holds them all.  Speed is measured here, never in the tests.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from planar_biped.bench import (
+    compare_qp_solvers,
+    machine_description,
+    record_push_qps,
+    time_calls,
+    time_controller_tick,
+    time_model,
+    time_qp,
+)
+from planar_biped.experiments import load_setup, push_run, push_sweep, steady_walk
+
+
+def _stats(samples: list[float]) -> dict:
+    a = np.asarray(samples)
+    return {"median": float(np.median(a)), "p10": float(np.percentile(a, 10)),
+            "p90": float(np.percentile(a, 90)), "n": int(a.size)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="PATH", help="write the results as JSON")
+    parser.add_argument("--repeat", type=int, default=30, help="repetitions of each micro-benchmark")
+    parser.add_argument("--quick", action="store_true", help="skip the sweep and the gait regeneration")
+    args = parser.parse_args(argv)
+    biped, family = load_setup()
+    out: dict = {"machine": machine_description()}
+
+    print("reduced dynamics ...", flush=True)
+    out["model_us"] = _stats(time_model(biped, family, args.repeat))
+    print(f"  {out['model_us']['median']:.2f} us")
+    qps = record_push_qps(biped, family)
+    out["qp_us"] = _stats(time_qp(qps, args.repeat))
+    print(f"QP update + solve (ProxSuite, warm start): {out['qp_us']['median']:.2f} us")
+    out["qp_solvers"] = compare_qp_solvers(qps)
+    for name, row in out["qp_solvers"].items():
+        print(f"  {name:<10} {row['median_us']:8.2f} us  max |x - exact| = {row['max_error']:.2e}")
+    out["tick_us"] = _stats(time_controller_tick(biped, family, args.repeat))
+    print(f"controller tick: {out['tick_us']['median']:.2f} us")
+
+    walks = []
+    for _ in range(3):
+        result, wall = time_calls(lambda: steady_walk(20, "both", biped=biped, family=family))
+        walks.append(result.log.t[-1] / wall)
+    out["realtime_factor"] = float(np.median(walks))
+    out["realtime_factor_runs"] = walks
+    print(f"steady walking under 'both' at 1 kHz: {out['realtime_factor']:.1f}x real time")
+
+    trials = [time_calls(lambda: push_run(300.0, "both", biped=biped, family=family))[1] for _ in range(3)]
+    out["push_trial_seconds"] = _stats(trials)
+    print(f"one push trial (300 N, both): {out['push_trial_seconds']['median']:.3f} s")
+
+    if not args.quick:
+        out["sweep_seconds"] = {}
+        start = time.perf_counter()
+        sweep1 = push_sweep()
+        out["sweep_seconds"]["workers_1"] = time.perf_counter() - start
+        start = time.perf_counter()
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            sweep2 = push_sweep(executor=pool, workers=2)
+        out["sweep_seconds"]["workers_2"] = time.perf_counter() - start
+        same = all(sweep1[s].max_push_N == sweep2[s].max_push_N for s in sweep1)
+        out["sweep_max_push_N"] = {s: r.max_push_N for s, r in sweep2.items()}
+        out["sweep_deterministic"] = same
+        print(f"four-strategy sweep: {out['sweep_seconds']['workers_1']:.1f} s (1 worker), "
+              f"{out['sweep_seconds']['workers_2']:.1f} s (2 workers), same results: {same}")
+        from planar_biped.family import build_family
+
+        start = time.perf_counter()
+        build_family(biped)
+        out["gaits_seconds"] = time.perf_counter() - start
+        print(f"regenerating the nine gaits and the family: {out['gaits_seconds']:.1f} s")
+    out["python"] = platform.python_version()
+    out["cpus"] = os.cpu_count()
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

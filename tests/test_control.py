@@ -1,0 +1,89 @@
+"""The controller: computed torque (13)-(14), regulation (16) and the QP (17)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from planar_biped.bench import exact_qp
+from planar_biped.config import DEFAULT_FAMILY, ControlConfig
+from planar_biped.control import AccelerationQP, AdaptiveController
+from planar_biped.errors import ParameterError
+from planar_biped.family import load_family
+from planar_biped.simulate import State
+
+
+@pytest.fixture(scope="module")
+def family(biped):
+    return load_family(DEFAULT_FAMILY, biped)
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_qp_matches_exact_solution_and_kkt(n, rng):
+    qp = AccelerationQP(n, 18)
+    checked = 0
+    for _ in range(60):
+        C = rng.normal(size=(18, n))
+        d = rng.uniform(0.2, 2.0, 18)  # x = 0 is feasible
+        x_ref = rng.normal(0.0, 3.0, n)
+        result = qp.solve(x_ref, C, d)
+        assert result.status == "solved"
+        exact = exact_qp(x_ref, C, d)
+        np.testing.assert_allclose(result.x, exact, atol=1e-7)
+        kkt = qp.kkt_residual(x_ref, C, d)
+        assert kkt["stationarity"] < 1e-7 and kkt["primal"] < 1e-8
+        assert kkt["dual_sign"] < 1e-8 and kkt["complementarity"] < 1e-7
+        checked += bool(np.any(C @ exact > d - 1e-9))
+    assert checked > 10  # many of the draws had active constraints
+
+
+def test_infeasible_qp_returns_least_violating_point():
+    qp = AccelerationQP(1, 2)
+    # x <= -1 and -x <= -1 (x >= 1): infeasible; the least-violating x is 0.
+    result = qp.solve(np.array([3.0]), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]))
+    assert result.status == "relaxed"
+    assert result.x[0] == pytest.approx(0.0, abs=1e-5)
+    assert result.violation == pytest.approx(1.0, abs=1e-5)
+
+
+def test_unconstrained_qp_gives_the_regulation_exactly(biped, family):
+    ctrl = AdaptiveController(biped, family, "both")
+    ctrl.p = np.array([family.p1_star + 0.01, 0.05])
+    ctrl.dp = np.array([0.02, 1.1])
+    qd, J, _ = family.evaluate(ctrl.p, ctrl.dp)
+    ctrl.torque(0.0, State("left", 0.0, qd, J @ ctrl.dp))  # on the reference: a gentle, feasible tick
+    cfg = ControlConfig()
+    expected = np.array([-cfg.k1 * 0.01 - cfg.k2 * 0.02, -cfg.k3 * 0.1])
+    assert ctrl.info()["qp_status"] == 1
+    np.testing.assert_allclose(ctrl.ddp, expected, atol=1e-9)
+
+
+def test_computed_torque_gives_the_commanded_acceleration(biped, family):
+    """(13) inverts the reduced model: the simulated acceleration equals v of (14)."""
+    ctrl = AdaptiveController(biped, family, "none", ControlConfig(zoh_midpoint=False))
+    q, dq = family.initial_state()
+    q = q + np.array([0.01, -0.02, 0.015, 0.0, 0.01])
+    state = State("left", 0.0, q, dq)
+    u = ctrl.torque(0.0, state)
+    qd, J, n = family.evaluate(ctrl.p, ctrl.dp)
+    v = n - ctrl.kp * (q - qd) - ctrl.kd * (dq - J @ ctrl.dp)
+    np.testing.assert_allclose(biped.stance["left"].forward_dynamics(q, dq, u), v, atol=1e-8)
+
+
+def test_strategy_none_is_pure_tracking(biped, family):
+    ctrl = AdaptiveController(biped, family, "none")
+    ctrl.p = np.array([family.p1_star + 0.03, 0.1])
+    ctrl.dp = np.array([0.5, 1.5])
+    q, dq = family.initial_state()
+    ctrl.torque(0.0, State("left", 0.0, q, dq))
+    np.testing.assert_array_equal(ctrl.ddp, 0.0)
+
+
+def test_bad_input(biped, family):
+    with pytest.raises(ParameterError, match="unknown strategy"):
+        AdaptiveController(biped, family, "sideways")
+    ctrl = AdaptiveController(biped, family, "both")
+    with pytest.raises(ParameterError, match="outside the family's domain"):
+        ctrl.set_reference(0.9)
+    with pytest.raises(ParameterError):
+        ctrl.set_reference(float("nan"))
