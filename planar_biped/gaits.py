@@ -22,7 +22,7 @@ polynomials of order one whatever the duration; ``Gait`` stores them in powers o
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
@@ -94,7 +94,6 @@ class Gait:
     impulse: tuple[float, float] = (float("nan"), float("nan"))
     exchanges: int = 0
     enforced_points: int = 0
-    extra: dict = field(default_factory=dict)
 
     def _eval(self, t, order: int) -> np.ndarray:
         t = np.asarray(t, dtype=float)
