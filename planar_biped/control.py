@@ -25,12 +25,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 from proxsuite import proxqp
 
 from .config import DEFAULT, ControlConfig
 from .errors import ParameterError
 from .impact import ImpactResult
-from .model import NQ1, Biped
+from .model import _STANCE_SIGN, NQ1, Biped
 
 STRATEGIES = ("none", "p1", "p2", "both")
 #: Which components of p_ddot the QP chooses, per strategy (the rest follow (16)).
@@ -70,6 +71,8 @@ class AccelerationQP:
 
     #: ProxSuite absolute tolerance on the KKT residuals; solutions stay within ~1e-8 of the exact one.
     EPS = 1e-9
+    #: Largest accepted violation of a row of (15) by a solution [N or N m].
+    PRIMAL_TOL = 1e-7
     #: Weight of the regulation in the slack problem, small so violations dominate.
     SLACK_REG = 1e-6
 
@@ -122,9 +125,9 @@ class AccelerationQP:
         return QPResult(res.x.copy(), "solved", int(res.info.iter), 0.0)
 
     def _accept(self, C: np.ndarray, d: np.ndarray) -> bool:
-        res = self.qp.results
-        violation = float(np.max(C @ res.x - d, initial=0.0))
-        return res.info.status == proxqp.PROXQP_SOLVED and violation <= 1e-7 * (1.0 + float(np.max(np.abs(d))))
+        # ProxSuite's own primal residual is max(C x - d)_+ here (no equality rows).
+        info = self.qp.results.info
+        return info.status == proxqp.PROXQP_SOLVED and info.pri_res <= self.PRIMAL_TOL
 
     def _least_violating(self, x_ref, C, d) -> QPResult:
         n = self.n
@@ -165,10 +168,13 @@ class AdaptiveController:
         strategy: 'none' (p_ddot = 0, pure tracking), 'p1', 'p2' or 'both'.
         config: gains and margins.
         dt: control period [s], to know the length of the hold interval.
+
+    Attributes:
+        p, dp, ddp: the family parameters (p1 [m], p2 [s]), their rates and accelerations.
     """
 
-    #: Fixed-point passes for the mid-interval state (each is a few vector operations).
-    ZOH_ITERATIONS = 3
+    #: Names of the values ``info()`` reports each tick, in order.
+    INFO_KEYS = ("p", "dp", "ddp", "qp_status", "commanded")
 
     def __init__(self, biped: Biped, family, strategy: str = "both", config: ControlConfig = DEFAULT.control,
                  dt: float = DEFAULT.sim.dt):
@@ -183,17 +189,24 @@ class AdaptiveController:
             raise ParameterError(f"p1_domain {config.p1_domain} must lie inside the family's [{f_lo}, {f_hi}] m")
         self.kp = config.omega_n**2
         self.kd = 2.0 * config.omega_n
+        # (15) acts on [u; lambda]; rnea on the stance model returns [lambda; u'] with u = S u'.
+        # Permute and sign the columns once so that the rows act on rnea's output directly.
         G, g = biped.constraint_rows(config.cop_margin)
-        self._G_nominal, self._g_nominal = biped.constraint_rows(0.0)
-        # Rows over p_ddot: the 15 rows of (15), then p1's domain (2) and the smallest pace (1).
-        self._G, self._g = G, g
+        self._G, self._g = _rnea_order(G), g
         self.free = _FREE[self.strategy]
         # Extra rows beyond (15): p1's domain (2, when p1 is free), the smallest pace (1, when p2 is).
         self._n_extra = 2 * (0 in self.free) + (1 in self.free)
-        self.qp = AccelerationQP(len(self.free), G.shape[0] + self._n_extra) if self.free else None
+        n_rows = G.shape[0] + self._n_extra
+        self.qp = AccelerationQP(len(self.free), n_rows) if self.free else None
+        self._C = np.zeros((n_rows, len(self.free)))
+        self._d = np.zeros(n_rows)
+        self._fixed = [i for i in (0, 1) if i not in self.free]
+        self._sign = _STANCE_SIGN
+        self._lower = np.tril_indices(NQ1 + 3, -1)
         self.p1_ref = family.p1_star
         #: Set to a list to record every QP (x_ref, C, d) solved, e.g. to benchmark solvers.
         self.qp_recorder: list | None = None
+        self.last_qp: QPResult | None = None
         self.reset()
 
     # -- state of the parameters p ----------------------------------------------------
@@ -203,10 +216,7 @@ class AdaptiveController:
         self.dp = np.array([0.0, 1.0]) if dp is None else np.array(dp, dtype=float)
         self.ddp = np.zeros(2)
         self._t_last = t
-        self._v_last: np.ndarray | None = None
-        self._info = {"p": self.p.copy(), "dp": self.dp.copy(), "ddp": self.ddp.copy(), "qp_status": 0,
-                      "tracking_error": 0.0, "commanded_violation": 0.0, "commanded_cop": 0.0,
-                      "commanded_wrench": np.zeros(3), "commanded_u": np.zeros(NQ1)}
+        self._info = (self.p.copy(), self.dp.copy(), self.ddp.copy(), 0, np.zeros(NQ1 + 3))
 
     def set_reference(self, p1_ref: float) -> None:
         """Move the step-length reference of (16), e.g. to avoid a hole (section 5.2)."""
@@ -223,103 +233,115 @@ class AdaptiveController:
     def on_impact(self, t: float, state, result: ImpactResult) -> None:
         self._advance(t)
         self.p[1] = 0.0  # a new step: the virtual time restarts
-        self._v_last = None
 
     def _advance(self, t: float) -> None:
+        """Integrate p with the p_ddot held since the last call (exact for constant p_ddot)."""
         h = t - self._t_last
         if h > 0.0:
-            self.p += h * self.dp + 0.5 * h * h * self.ddp
+            self.p += h * self.dp + (0.5 * h * h) * self.ddp
             self.dp += h * self.ddp
             self._t_last = t
         lo, hi = self.config.p1_domain
-        self.p[0] = min(max(self.p[0], lo), hi)
+        if not lo <= self.p[0] <= hi:
+            self.p[0] = min(max(self.p[0], lo), hi)
 
     # -- one tick -------------------------------------------------------------------------
     def torque(self, t: float, state) -> np.ndarray:
+        """Torques u [N m] for the hold interval starting at ``t`` (13)."""
         self._advance(t)
         q, dq = state.q1, state.dq1
         stance = self.biped.stance[state.side]
-        # Middle of this hold interval (13)-(14) are evaluated at, see the module docstring.
+        p1, p2 = self.p
+        dp1, dp2 = self.dp
+        ddp1, ddp2 = self.ddp
+        # The law is evaluated at the middle of the hold interval (module docstring).
         h = 0.0
         if self.config.zoh_midpoint:
-            t_next = (np.floor(t / self.dt + 1e-9) + 1.0) * self.dt
-            h = 0.5 * (t_next - t)
-        p_mid = self.p + h * self.dp + 0.5 * h * h * self.ddp
-        dp_mid = self.dp + h * self.ddp
-        qd, J, n = self.family.evaluate(p_mid, dp_mid)
-        # (14) at the middle of the interval: v = J p_ddot + c, c = n + K(q - q1d) + Lambda(dq - J dp).
-        # The mid-interval state depends on v itself: a short fixed-point iteration from the
-        # last commanded v (the previous p_ddot kept) settles it.
-        ff = n + self.kd * (J @ dp_mid)
-        q_mid, dq_mid = q, dq
-        c = ff - self.kp * (q - qd) - self.kd * dq
-        if h > 0.0:
-            v_guess = J @ self.ddp + c if self._v_last is None else self._v_last
-            for _ in range(self.ZOH_ITERATIONS):
-                q_mid = q + h * dq + 0.5 * h * h * v_guess
-                dq_mid = dq + h * v_guess
-                c = ff - self.kp * (q_mid - qd) - self.kd * dq_mid
-                v_guess = J @ self.ddp + c
-        rd = stance.reduced_dynamics(q_mid, dq_mid)
-        # [u; lambda] = W v + w, then (15): G W J p_ddot <= g - G (W c + w)
-        W = np.vstack([rd.M1, rd.M2])
-        w = np.concatenate([rd.h1, rd.h2])
-        WJ = W @ J
-        base = W @ c + w
-        ddp_x = self.regulation()
-        ddp = ddp_x.copy()
+            h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
+        hh = 0.5 * h * h
+        dpm = np.array([dp1 + h * ddp1, dp2 + h * ddp2])
+        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), dpm)
+        # (14) at the mid-interval state q + h dq + h^2/2 v, dq + h v, which depends on v:
+        # v = J p_ddot + n - K (q_mid - q1d) - Lambda (dq_mid - J dp) solves in closed form to
+        # v = (J p_ddot + c0) / (1 + K h^2/2 + Lambda h).
+        kp, kd = self.kp, self.kd
+        scale = 1.0 / (1.0 + kp * hh + kd * h)
+        Je = J * scale
+        ce = (n + kd * (J @ dpm - dq) - kp * (q + h * dq - qd)) * scale
+        # The dynamics are evaluated at the mid-interval state predicted with last tick's p_ddot.
+        v_guess = Je @ self.ddp + ce
+        sign = self._sign
+        stance._q[3:] = sign * (q + h * dq + hh * v_guess)
+        stance._v[3:] = sign * (dq + h * v_guess)
+        M = pin.crba(stance.floating, stance.data, stance._q)
+        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle only
+        W = M[:, 3:]
+        # [lambda; u'] = W S v + N q_dot + G: affine in p_ddot, (7)-(8).
+        WJ = W @ (sign[:, None] * Je)
+        base = W @ (sign * ce) + pin.rnea(stance.floating, stance.data, stance._q, stance._v, stance._a)
+        c = self.config
+        ddp_x = np.array([-c.k1 * (p1 - self.p1_ref) - c.k2 * dp1, -c.k3 * (dp2 - 1.0)])
         status = 0
         if self.free:
             ddp, status = self._solve_qp(ddp_x, WJ, base)
         elif self.strategy == "none":
             ddp = np.zeros(2)
-        v = J @ ddp + c
+        else:
+            ddp = ddp_x
         command = WJ @ ddp + base
-        u = command[:NQ1]
         self.ddp = ddp
-        self._v_last = v
-        qd_now, _, _ = self.family.evaluate(self.p, self.dp)
-        wrench = command[NQ1:]
-        self._info = {"p": self.p.copy(), "dp": self.dp.copy(), "ddp": ddp.copy(), "qp_status": status,
-                      "tracking_error": float(np.max(np.abs(q - qd_now))),
-                      "commanded_violation": float(np.max(self._G_nominal @ command - self._g_nominal)),
-                      "commanded_cop": self.biped.cop(wrench), "commanded_wrench": wrench.copy(),
-                      "commanded_u": u.copy()}
-        return u
+        self._info = (self.p.copy(), self.dp.copy(), ddp, status, command)
+        return sign * command[3:]
 
     def _solve_qp(self, ddp_x: np.ndarray, WJ: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, int]:
-        free = list(self.free)
-        fixed = [i for i in (0, 1) if i not in free]
+        """(17): p_ddot closest to (16) such that the commanded u and wrench satisfy (15)."""
+        free = self.free
+        m = self._G.shape[0]
+        C, d = self._C, self._d
         A = self._G @ WJ
         rhs = self._g - self._G @ base
-        if fixed:
-            rhs = rhs - A[:, fixed] @ ddp_x[fixed]
+        if self._fixed:
+            rhs -= A[:, self._fixed[0]] * ddp_x[self._fixed[0]]
+            C[:m, 0] = A[:, free[0]]
+        else:
+            C[:m] = A
+        d[:m] = rhs
         cfg = self.config
         k = cfg.domain_rate
-        lo, hi = cfg.p1_domain
-        extra_C = np.zeros((self._n_extra, len(free)))
-        extra_d = np.zeros(self._n_extra)
-        row = 0
+        row = m
         if 0 in free:
             # Second-order barrier: p1 approaches a domain edge at most critically damped.
+            lo, hi = cfg.p1_domain
             j = free.index(0)
-            extra_C[0, j], extra_d[0] = 1.0, k * k * (hi - self.p[0]) - 2 * k * self.dp[0]
-            extra_C[1, j], extra_d[1] = -1.0, -(k * k * (lo - self.p[0]) - 2 * k * self.dp[0])
-            row = 2
+            damping = 2.0 * k * self.dp[0]
+            C[row, j], d[row] = 1.0, k * k * (hi - self.p[0]) - damping
+            C[row + 1, j], d[row + 1] = -1.0, -(k * k * (lo - self.p[0]) - damping)
+            row += 2
         if 1 in free:
-            j = free.index(1)
-            extra_C[row, j], extra_d[row] = -1.0, -k * (cfg.min_pace - self.dp[1])
-        C = np.vstack([A[:, free], extra_C])
-        d = np.concatenate([rhs, extra_d])
+            C[row, free.index(1)], d[row] = -1.0, -k * (cfg.min_pace - self.dp[1])
+        x_ref = ddp_x[list(free)] if self._fixed else ddp_x
         if self.qp_recorder is not None:
-            self.qp_recorder.append((ddp_x[free].copy(), C.copy(), d.copy()))
-        result = self.qp.solve(ddp_x[free], C, d)
-        ddp = ddp_x.copy()
-        ddp[free] = result.x
+            self.qp_recorder.append((x_ref.copy(), C.copy(), d.copy()))
+        result = self.qp.solve(x_ref, C, d)
         self.last_qp = result
+        if self._fixed:
+            ddp = ddp_x.copy()
+            ddp[free[0]] = result.x[0]
+        else:
+            ddp = result.x
         return ddp, 1 if result.status == "solved" else 2
 
-    def info(self) -> dict:
-        """Per-tick values for the log: p, dp, ddp, QP status (0 none, 1 solved, 2 relaxed),
-        tracking error [rad], commanded wrench/torques and their worst violation of (11)."""
+    def info(self) -> tuple:
+        """This tick's values, named by ``INFO_KEYS``: p, dp, ddp, QP status (0 no QP,
+        1 solved, 2 relaxed) and the commanded [lambda; u'] (see ``commanded_wrench_torque``)."""
         return self._info
+
+    def commanded_wrench_torque(self, commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Split logged ``commanded`` rows (n, 8) into the wrench (n, 3) and the torques u (n, 5)."""
+        commanded = np.atleast_2d(commanded)
+        return commanded[:, :3], commanded[:, 3:] * self._sign
+
+
+def _rnea_order(G: np.ndarray) -> np.ndarray:
+    """Columns of G for [u (5); lambda (3)] rearranged for [lambda (3); u' (5)], u = S u'."""
+    return np.hstack([G[:, NQ1:], G[:, :NQ1] * _STANCE_SIGN])

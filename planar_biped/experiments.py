@@ -24,7 +24,7 @@ import numpy as np
 from .config import DEFAULT, DEFAULT_FAMILY, DEFAULT_URDF, Config
 from .control import STRATEGIES, AdaptiveController, check_strategy
 from .errors import ParameterError
-from .model import Biped
+from .model import _STANCE_SIGN, Biped
 from .simulate import Push, SimLog, Simulator, State
 
 #: The paper's maximum recoverable pushes (section 5.1) [N].
@@ -41,6 +41,24 @@ def load_setup(urdf: str = str(DEFAULT_URDF), family_path: str = str(DEFAULT_FAM
 
     biped = Biped(urdf, config.contact)
     return biped, load_family(family_path, biped, config.gait)
+
+
+def tracking_error(log: SimLog, family) -> np.ndarray:
+    """Per-tick tracking error max_i |q1_i - q1d_i(p)| [rad], p as the controller held it."""
+    return np.max(np.abs(log.q1 - family.positions_along(log.controller["p"])), axis=1)
+
+
+def commanded(log: SimLog) -> tuple[np.ndarray, np.ndarray]:
+    """(wrench (n, 3), torques u (n, 5)) that the control law commanded at each tick."""
+    rows = log.controller["commanded"]
+    return rows[:, :3], rows[:, 3:] * _STANCE_SIGN
+
+
+def commanded_violation(log: SimLog, biped: Biped) -> np.ndarray:
+    """Per-tick worst violation of (11), no margin, by the commanded u and wrench [N or N m]."""
+    wrench, u = commanded(log)
+    G, g = biped.constraint_rows(0.0)
+    return np.max(np.hstack([u, wrench]) @ G.T - g, axis=1)
 
 
 def initial_state(family) -> State:
@@ -100,11 +118,10 @@ def steady_walk(n_steps: int = 20, strategy: str = "both", config: Config = DEFA
     duration = (n_steps + 0.5) * family.T_star
     log, _, touchdowns = _simulate(biped, family, strategy, config, duration,
                                    stop=lambda c, t, n: n >= n_steps)
-    c = log.controller
     return WalkResult(log=log, touchdown_states=[(q, dq) for _, q, dq in touchdowns],
-                      tracking_error=float(np.max(c["tracking_error"])),
-                      commanded_violation=float(np.max(c["commanded_violation"])),
-                      relaxed_ticks=int(np.sum(c["qp_status"] == 2)))
+                      tracking_error=float(np.max(tracking_error(log, family))),
+                      commanded_violation=float(np.max(commanded_violation(log, biped))),
+                      relaxed_ticks=int(np.sum(log.controller["qp_status"] == 2)))
 
 
 @dataclass
@@ -178,7 +195,7 @@ def push_run(force: float, strategy: str = "both", direction: str = "forward", p
     start = (proto.step - 1 + phase) * T
     sign = 1.0 if direction == "forward" else -1.0
     push = Push(force=float(force), start=start, duration=duration, direction=(sign, 0.0))
-    monitor = _PushMonitor(family.p1_star, proto, push.end)
+    monitor = _PushMonitor(biped, family.p1_star, proto, push.end)
     horizon = push.end + (proto.max_steps_after + 1) * 2.0 * T
     log, ctrl, _ = _simulate(biped, family, strategy, config, horizon, pushes=(push,), stop=monitor.stop,
                              on_touchdown=monitor.on_touchdown, stop_on_fall=True, qp_recorder=qp_recorder)
@@ -194,7 +211,7 @@ def push_run(force: float, strategy: str = "both", direction: str = "forward", p
     return PushResult(force=float(force), strategy=strategy, direction=direction, recovered=reason is None,
                       reason=reason or "recovered", steps_after_push=monitor.steps_after,
                       p1_final=float(ctrl.p[0]), pace_final=float(ctrl.dp[1]),
-                      commanded_violation=float(np.max(log.controller["commanded_violation"])),
+                      commanded_violation=float(np.max(commanded_violation(log, biped))),
                       physical_violation=physical, duration=duration, log=log if keep_log else None)
 
 
@@ -202,8 +219,12 @@ class _PushMonitor:
     """Ends a push run as DESIGN.md says: at the first failure, after two consecutive
     nominal touchdowns following the push, or ``max_steps_after`` steps after it."""
 
-    def __init__(self, p1_star: float, proto, push_end: float):
+    def __init__(self, biped: Biped, p1_star: float, proto, push_end: float):
         self.p1_star, self.proto, self.push_end = p1_star, proto, push_end
+        G, g = biped.constraint_rows(0.0)
+        # (11) without margin, acting on the controller's commanded [lambda; u'].
+        self._G = np.hstack([G[:, 5:], G[:, :5] * _STANCE_SIGN])
+        self._g = g
         self.reason: str | None = None
         self.steps_after = 0
         self.streak = 0
@@ -221,10 +242,11 @@ class _PushMonitor:
         self.done = self.streak >= 2 or self.steps_after >= self.proto.max_steps_after
 
     def stop(self, ctrl: AdaptiveController, t: float, n: int) -> bool:
-        info = ctrl.info()
-        if info["commanded_violation"] > COMPLIANCE_TOL:
-            self.reason = f"commanded u/wrench violate (11) by {info['commanded_violation']:.3g} at t={t:.3f} s"
-        elif info["qp_status"] == 2:
+        _, _, _, status, command = ctrl.info()
+        worst = float(np.max(self._G @ command - self._g))
+        if worst > COMPLIANCE_TOL:
+            self.reason = f"commanded u/wrench violate (11) by {worst:.3g} at t={t:.3f} s"
+        elif status == 2:
             self.reason = f"QP infeasible (least-violating fallback) at t={t:.3f} s"
         return self.done or self.reason is not None
 
@@ -407,7 +429,7 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
         if n == switch:
             ctrl.set_reference(target)
             if mode == "instant":
-                ctrl.p[0] = target
+                ctrl.p[0] = target  # the switch the paper argues against (section 5.2)
             switched["t"] = ctrl._t_last
 
     log, ctrl, touchdowns = _simulate(biped, family, strategy, config, (n_steps + 0.5) * family.T_star * 1.5,
@@ -424,8 +446,8 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
     near = np.zeros(len(log.t), dtype=bool)
     for ti in impact_times:
         near |= (log.t >= ti) & (log.t < ti + config.control.impact_window)
-    err = c["tracking_error"]
-    violations = int(np.sum((c["commanded_violation"] > COMPLIANCE_TOL) | (c["qp_status"] == 2)))
+    err = tracking_error(log, family)
+    violations = int(np.sum((commanded_violation(log, biped) > COMPLIANCE_TOL) | (c["qp_status"] == 2)))
     fell = log.fell()
     return HoleResult(mode=mode, delta=delta, p1_target=target, p1_final=float(p1[-1]), convergence_seconds=conv,
                       violations=violations,

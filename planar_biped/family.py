@@ -79,7 +79,8 @@ def _powers(x: float, n: int = NCOEF) -> np.ndarray:
     return x ** np.arange(n)
 
 
-_K = np.arange(NCOEF, dtype=float)
+#: Where (dq1d/dp1, dq1d/dp2) sit in the derivative table Y[a, b].
+_J_INDEX = (np.array([1, 0]), np.array([0, 1]))
 
 
 def _power_derivatives(x: float) -> np.ndarray:
@@ -125,18 +126,16 @@ class Family:
         self.gaits = list(gaits)
         self.urdf_sha256 = urdf_sha256
         self.settings = settings
-        # (i, k, j) -> ((k, j), i), the layout of the single matmul of ``_derivative_table``.
-        self._flat = np.ascontiguousarray(self.coefficients.reshape(NQ1, NCOEF * NCOEF).T)
+        # a[i, k, j] laid out as [k, (j, i)] for the first matmul of ``_derivative_table``.
+        self._by_k = np.ascontiguousarray(self.coefficients.transpose(1, 2, 0).reshape(NCOEF, NCOEF * NQ1))
         self.fit_errors, self.fit_velocity_errors = self._fit_errors()
 
     # -- evaluation (runs every control tick) -------------------------------------------
     def _derivative_table(self, p1: float, p2: float) -> np.ndarray:
-        """Y[i, a, b] = d^(a+b) q1d_i / dp1^a dp2^b for a, b in 0..2."""
-        X = _power_derivatives(p1)  # (3, 5): rows p1^k and its two derivatives
-        Z = _power_derivatives(p2)
-        # Y[i, a, b] = sum_kj X[a, k] a[i, k, j] Z[b, j]: one outer product, one matmul.
-        K = (X[:, None, :, None] * Z[None, :, None, :]).reshape(9, NCOEF * NCOEF)
-        return (K @ self._flat).T.reshape(NQ1, 3, 3)
+        """Y[a, b, i] = d^(a+b) q1d_i / dp1^a dp2^b for a, b in 0..2."""
+        # Contract the p1 powers first (one matmul), then the p2 powers (one batched matmul).
+        T1 = (_power_derivatives(p1) @ self._by_k).reshape(3, NCOEF, NQ1)  # [a, j, i]
+        return _power_derivatives(p2) @ T1  # [a, b, i]
 
     def evaluate(self, p, dp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q1d(p) [rad], J(p) = dq1d/dp (5x2) and n(p, dp) = (dJ/dt) dp (5,).
@@ -155,12 +154,16 @@ class Family:
             raise ParameterError(f"step length p1 = {p1} m is outside the family's domain [{lo}, {hi}] m")
         d1, d2 = float(dp[0]), float(dp[1])
         Y = self._derivative_table(p1, p2)
-        J = np.empty((NQ1, 2))
-        J[:, 0] = Y[:, 1, 0]
-        J[:, 1] = Y[:, 0, 1]
         # n = d/dt (J) dp with p moving at dp: the second derivatives contracted twice.
-        n = Y[:, 2, 0] * d1 * d1 + 2.0 * Y[:, 1, 1] * d1 * d2 + Y[:, 0, 2] * d2 * d2
-        return Y[:, 0, 0].copy(), J, n
+        n = Y[2, 0] * (d1 * d1) + Y[1, 1] * (2.0 * d1 * d2) + Y[0, 2] * (d2 * d2)
+        return Y[0, 0], Y[_J_INDEX].T, n
+
+    def positions_along(self, p: np.ndarray) -> np.ndarray:
+        """q1d at many parameter points p (n, 2) [rad], shape (n, 5); no domain check."""
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        P1 = p[:, :1] ** np.arange(NCOEF)
+        P2 = p[:, 1:2] ** np.arange(NCOEF)
+        return np.einsum("ikj,nk,nj->ni", self.coefficients, P1, P2)
 
     def positions(self, p1: float, p2) -> np.ndarray:
         """q1d at one p1 and one or many p2 [rad], shape (5,) or (n, 5); no domain check."""

@@ -44,6 +44,16 @@ class State:
     q1: np.ndarray
     dq1: np.ndarray
 
+    @classmethod
+    def _trusted(cls, side: str, x_sole: float, q1: np.ndarray, dq1: np.ndarray) -> State:
+        # The simulator's own states are valid by construction; skip the checks in the hot loop.
+        state = object.__new__(cls)
+        object.__setattr__(state, "side", side)
+        object.__setattr__(state, "x_sole", x_sole)
+        object.__setattr__(state, "q1", q1)
+        object.__setattr__(state, "dq1", dq1)
+        return state
+
     def __post_init__(self):
         check_side(self.side)
         object.__setattr__(self, "q1", check_vector("q1", self.q1, NQ1))
@@ -139,7 +149,7 @@ class SimLog:
         push: external force (fx, fz) acting at t [N].
         violation: True where the simulated u or wrench breaks (11) without margin.
         events: touchdowns, falls, scuffs, violations.
-        controller: per-tick values the controller reports through ``info()``, stacked.
+        controller: per-tick values the controller reports through ``info()``, by ``INFO_KEYS``.
         final: the state at the end of the run.
     """
 
@@ -171,7 +181,8 @@ class Simulator:
     Args:
         biped: the robot.
         controller: anything with ``torque(t, state)`` and ``on_impact(t, state, result)``;
-            if it has ``info()`` returning a dict of numbers/arrays, those are logged too.
+            if it has ``info()`` returning a tuple of numbers/arrays named by its
+            ``INFO_KEYS``, those are logged each tick too.
         pushes: external forces.
         config: step size and fall criteria.
     """
@@ -212,13 +223,18 @@ class Simulator:
             tau = tau + J[[0, 2], 3:].T @ push
         return pin.aba(stance.fixed, stance.fixed_data, q, v, tau)
 
-    def _rk4(self, stance, q, v, tau, t0, t1):
-        """Integrate from t0 to t1 under constant tau, split at push boundaries."""
-        cuts = self._boundaries(t0, t1)
+    def _rk4(self, stance, q, v, tau, t0, t1, first=None):
+        """Integrate from t0 to t1 under constant tau, split at push boundaries.
+
+        ``first``, if given, is a list that receives the acceleration at (t0, q, v).
+        """
+        cuts = self._boundaries(t0, t1) if self.pushes else (t0, t1)
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             h = b - a
-            push = self._push_at(0.5 * (a + b))
+            push = self._push_at(0.5 * (a + b)) if self.pushes else None
             k1v = self._accel(stance, q, v, tau, push)
+            if first is not None and a == t0:
+                first.append(k1v)
             k2v = self._accel(stance, q + 0.5 * h * v, v + 0.5 * h * k1v, tau, push)
             k3v = self._accel(stance, q + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, tau, push)
             k4v = self._accel(stance, q + h * (v + 0.5 * h * k2v), v + h * k3v, tau, push)
@@ -274,7 +290,7 @@ class Simulator:
             raise ParameterError(f"duration must be positive, got {duration}")
         cfg = self.config
         n_ticks = int(round(duration / cfg.dt))
-        log = _LogBuilder(getattr(self.controller, "info", None))
+        log = _LogBuilder(getattr(self.controller, "info", None), getattr(self.controller, "INFO_KEYS", ()))
         side, x_sole = state.side, state.x_sole
         stance = self.biped.stance[side]
         q, v = _STANCE_SIGN * state.q1, _STANCE_SIGN * state.dq1
@@ -282,25 +298,35 @@ class Simulator:
         n_touchdowns = 0
         in_violation = fallen = False
         t, k = 0.0, 0
+        G, g = _rnea_rows(self._G), self._g + 1e-9
+        sign = _STANCE_SIGN
+        torque = self.controller.torque
         while k < n_ticks:
             # One hold interval [t, t_next); an impact inside it ends the interval early and
             # the controller is asked again at the impact instant.
             t_next = (k + 1) * cfg.dt
-            current = State(side, x_sole, _STANCE_SIGN * q, _STANCE_SIGN * v)
-            u = np.asarray(self.controller.torque(t, current), dtype=float)
-            if u.shape != (NQ1,) or not np.all(np.isfinite(u)):
+            current = State._trusted(side, x_sole, sign * q, sign * v)
+            u = np.asarray(torque(t, current), dtype=float)
+            if u.shape != (NQ1,) or not np.isfinite(u.sum()):
                 raise ParameterError(f"controller returned invalid torques {u!r} at t = {t:.6f} s")
-            tau = _STANCE_SIGN * u
-            push = self._push_at(t)
-            accel = self._accel(stance, q, v, tau, push)
-            _, wrench = stance.inverse_dynamics(current.q1, current.dq1, _STANCE_SIGN * accel, push)
-            violated = bool(np.any(self._G @ np.concatenate([u, wrench]) > self._g + 1e-9))
-            log.add(t, current, u, wrench, push, violated)
+            tau = sign * u
+            first: list = []
+            q_new, v_new = self._rk4(stance, q, v, tau, t, t_next, first)
+            # The contact wrench the held torques produce at t (push included), from rnea.
+            push = self._push_at(t) if self.pushes else None
+            stance._q[3:] = q
+            stance._v[3:] = v
+            stance._a[3:] = first[0]
+            full = pin.rnea(stance.floating, stance.data, stance._q, stance._v, stance._a)
+            stance._a[3:] = 0.0
+            if push is not None:
+                full = full - stance.push_jacobian_floating(push)
+            violated = bool((G @ full > g).any())
+            log.add(t, current, u, full[:3], push, violated)
             if violated and not in_violation:
-                log.events.append(Event(t, "violation", {"u": u.copy(), "wrench": wrench}))
+                log.events.append(Event(t, "violation", {"u": u.copy(), "wrench": full[:3].copy()}))
             in_violation = violated
 
-            q_new, v_new = self._rk4(stance, q, v, tau, t, t_next)
             height, hip, knee = stance.heights(_STANCE_SIGN * q_new)
             if height < 0.0 and peak >= cfg.touchdown_rise:
                 t_c, q_c, v_c = self._locate_touchdown(stance, q, v, tau, t, t_next)
@@ -352,11 +378,12 @@ class Simulator:
 class _LogBuilder:
     """Collects one row per hold interval and stacks them into a SimLog."""
 
-    def __init__(self, info: Callable[[], dict] | None):
-        self.info = info
+    def __init__(self, info: Callable[[], tuple] | None, keys: tuple[str, ...]):
+        self.info = info if keys else None
+        self.keys = keys
+        self.infos: list[tuple] = []
         self.rows: dict[str, list] = {k: [] for k in ("t", "side", "x_sole", "q1", "dq1", "u", "wrench",
                                                        "push", "violation")}
-        self.controller: dict[str, list] = {}
         self.events: list[Event] = []
 
     def add(self, t, state: State, u, wrench, push, violated) -> None:
@@ -371,8 +398,7 @@ class _LogBuilder:
         r["push"].append(np.zeros(2) if push is None else push)
         r["violation"].append(violated)
         if self.info is not None:
-            for key, val in self.info().items():
-                self.controller.setdefault(key, []).append(val)
+            self.infos.append(self.info())
 
     def build(self, final: State) -> SimLog:
         a = {key: np.asarray(val) for key, val in self.rows.items()}
@@ -383,4 +409,10 @@ class _LogBuilder:
                       q1=a["q1"].reshape(-1, NQ1), dq1=a["dq1"].reshape(-1, NQ1), u=a["u"].reshape(-1, NQ1),
                       wrench=wrench, cop=cop, push=a["push"].reshape(-1, 2),
                       violation=a["violation"].astype(bool), events=self.events,
-                      controller={key: np.asarray(val) for key, val in self.controller.items()}, final=final)
+                      controller={key: np.asarray([row[i] for row in self.infos])
+                                  for i, key in enumerate(self.keys)}, final=final)
+
+
+def _rnea_rows(G: np.ndarray) -> np.ndarray:
+    """Rows G acting on [u; lambda] rearranged to act on rnea's [lambda; u'] with u = S u'."""
+    return np.hstack([G[:, NQ1:], G[:, :NQ1] * _STANCE_SIGN])

@@ -54,7 +54,7 @@ def test_unconstrained_qp_gives_the_regulation_exactly(biped, family):
     ctrl.torque(0.0, State("left", 0.0, qd, J @ ctrl.dp))  # on the reference: a gentle, feasible tick
     cfg = ControlConfig()
     expected = np.array([-cfg.k1 * 0.01 - cfg.k2 * 0.02, -cfg.k3 * 0.1])
-    assert ctrl.info()["qp_status"] == 1
+    assert ctrl.info()[ctrl.INFO_KEYS.index("qp_status")] == 1
     np.testing.assert_allclose(ctrl.ddp, expected, atol=1e-9)
 
 
