@@ -1,7 +1,9 @@
-"""Matplotlib figures of the paper: 4 (stick figures), 5 (one joint over p), 6 (p1-interpolations).
+"""Matplotlib figures of the paper: 4 (stick figures), 5 (one joint over p), 6 (p1-interpolations),
+7 (a push, ``figure_push``) and 8 (the hole, ``figure_hole``).
 
 Functions take library objects and write PNG files; the Agg backend is used so that they
-run headless.
+run headless.  Figures 4-6 return the path written; ``figure_push`` and ``figure_hole``
+return the (closed) ``matplotlib.figure.Figure`` so that callers and tests can inspect it.
 """
 
 from __future__ import annotations
@@ -15,6 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
+from .config import DEFAULT, Config  # noqa: E402
+from .errors import ParameterError  # noqa: E402
 from .family import Family  # noqa: E402
 from .model import Q1_NAMES, Biped, other_side  # noqa: E402
 
@@ -136,6 +140,200 @@ def save_gait_figures(biped: Biped, family: Family, directory: str | Path) -> li
     d = Path(directory)
     return [figure4(biped, family, d / "fig4_gaits.png"), figure5(family, d / "fig5_joint_surface.png"),
             figure6(biped, family, d / "fig6_interpolation.png")]
+
+
+# -- figures 7 and 8: one experiment over time ------------------------------------------------
+#: Floor of the log-scale tracking-error axis [rad]: the nominal walk tracks to about 1e-6 rad,
+#: but starts at round-off (1e-14), which would stretch the axis over useless decades.
+_ERR_FLOOR = 1e-8
+_ALT = "tab:red"  # colour of the comparison run in figure 8
+_PANEL_TITLES = ("(a) centre of pressure under the stance foot", "(b) walking parameter p1 (step length)",
+                 "(c) walking parameter p2_dot (pace of the virtual time)", "(d) tracking error")
+
+
+def _check_log(result, what: str):
+    log = getattr(result, "log", None)
+    if log is None:
+        raise ParameterError(f"{what} has no simulation log: run it with keep_log=True to plot it")
+    return log
+
+
+def _experiment_panels(biped: Biped, family: Family, log, title: str, config: Config, sim_label: str):
+    """The four stacked panels shared by figures 7 and 8, drawn for ``log``.
+
+    Returns
+    -------
+    fig, axes
+        ``axes`` = (CoP [m], p1 [m], p2_dot [-], tracking error [rad]), sharing the time axis [s].
+        Legends are left to the caller, which may still add artists.
+    """
+    from .experiments import commanded, tracking_error
+
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9.2), sharex=True,
+                             gridspec_kw={"height_ratios": [1.25, 1, 1, 1.1]})
+    ax_cop, ax_p1, ax_pace, ax_err = axes
+    t = log.t
+    wrench, _ = commanded(log)
+    fn = wrench[:, 1]
+    cop_cmd = np.where(fn > 0, -wrench[:, 2] / np.where(fn > 0, fn, 1.0), np.nan)
+    heel, toe, margin = biped.foot.heel_x, biped.foot.toe_x, config.control.cop_margin
+    ax_cop.axhspan(heel + margin, toe - margin, color="tab:green", alpha=0.08, lw=0)
+    for y in (heel, toe):
+        ax_cop.axhline(y, color="k", lw=1.2)
+    for y in (heel + margin, toe - margin):
+        ax_cop.axhline(y, color="tab:green", lw=1.0, ls="--")
+    # Commanded and simulated CoP coincide except during a push: a wide pale line under a thin
+    # dark one keeps both visible.
+    ax_cop.plot(t, cop_cmd, color="tab:blue", lw=3.0, alpha=0.7, label="commanded")
+    ax_cop.plot(t, log.cop, color="k", lw=0.7, label=sim_label)
+    # Name the edges in the margin rather than the legend: they are the point of the panel.
+    for y, name in ((toe, "toe"), (heel, "heel")):
+        ax_cop.text(1.005, y, name, transform=ax_cop.get_yaxis_transform(), va="center", fontsize=8)
+    ax_cop.plot([], [], color="tab:green", lw=1.0, ls="--", label=f"{margin * 100:.0f} cm margin (QP bound)")
+    ax_cop.set_ylim(heel - 0.035, toe + 0.035)
+    ax_cop.set_ylabel("CoP x from ankle [m]")
+
+    p, dp = log.controller["p"], log.controller["dp"]
+    ax_p1.plot(t, p[:, 0], color="tab:blue", lw=1.6, label="p1")
+    ax_p1.axhline(family.p1_star, color="k", lw=1.0, ls="--", label=f"p1* = {family.p1_star:.4f} m")
+    steps = [(e.t, e.info["step"]) for e in log.touchdowns() if "step" in e.info]
+    if steps:
+        ts, ls = np.array(steps).T
+        ax_p1.plot(ts, ls, "x", color="tab:purple", ms=6, mew=1.5, label="step length taken (at touchdown)")
+    ax_p1.set_ylabel("step length p1 [m]")
+
+    ax_pace.plot(t, dp[:, 1], color="tab:blue", lw=1.6, label="p2_dot")
+    ax_pace.axhline(1.0, color="k", lw=1.0, ls="--", label="nominal pace 1")
+    ax_pace.set_ylabel("pace p2_dot [-]")
+
+    ax_err.semilogy(t, np.maximum(tracking_error(log, family), _ERR_FLOOR), color="tab:blue", lw=1.2)
+    ax_err.set_ylabel(f"max_i |q1 - q1d(p)| [rad]\n(log scale, floor {_ERR_FLOOR:.0e})")
+    ax_err.set_xlabel("time t [s]")
+
+    for ax, name in zip(axes, _PANEL_TITLES, strict=True):
+        for e in log.touchdowns():
+            ax.axvline(e.t, color="0.45", lw=0.6, zorder=0)
+        ax.grid(alpha=0.25)
+        ax.set_title(name, fontsize=9, loc="left")
+    ax_cop.plot([], [], color="0.45", lw=0.6, label="touchdowns")
+    # A little room on the right so the last touchdown's marker is not cut.
+    ax_cop.set_xlim(t[0], t[-1] + 0.015 * (t[-1] - t[0]))
+    fig.suptitle(title, fontsize=11)
+    return fig, axes
+
+
+def _finish(fig, axes, path: str | Path, err_top: float, loc: str = "upper right"):
+    """Legends, error-axis limits, layout; save and close. Returns the figure."""
+    # Panel (a) is free in its middle-left (the CoP stays near the heel in nominal walking):
+    # it carries the entries shared by all panels (touchdowns, push or switch markers).
+    axes[0].legend(fontsize=8, loc="center left", ncol=3, framealpha=0.9)
+    for ax in axes[1:3]:
+        ax.legend(fontsize=8, loc=loc, framealpha=0.9)
+    axes[3].set_ylim(_ERR_FLOOR / 2, 2.0 * err_top)
+    if axes[3].get_legend_handles_labels()[0]:
+        axes[3].legend(fontsize=8, loc="lower right", framealpha=0.9)
+    fig.tight_layout()
+    _save(fig, path)
+    return fig
+
+
+def _push_interval(log) -> tuple[float, float] | None:
+    """[start, end] [s] of the ticks during which a push acted, or None."""
+    on = np.nonzero(np.any(log.push != 0.0, axis=1))[0]
+    if len(on) == 0:
+        return None
+    dt = float(np.median(np.diff(log.t))) if len(log.t) > 1 else 0.0
+    return float(log.t[on[0]]), float(log.t[on[-1]] + dt)
+
+
+def figure_push(biped: Biped, family: Family, result, path: str | Path, config: Config = DEFAULT,
+                title: str | None = None):
+    """Figure 7: CoP, p1, p2_dot and tracking error around a push.
+
+    Parameters
+    ----------
+    biped, family
+        The robot and reference family the run used.
+    result : experiments.PushResult
+        A push run with its log (``keep_log=True``).
+    path
+        PNG file to write; parent directories are created.
+    config
+        Supplies the QP's CoP margin [m] drawn in panel (a).
+    title
+        Overrides the figure's title (e.g. to say a smaller force replaced 600 N).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, already saved and closed.
+    """
+    from .experiments import tracking_error
+
+    log = _check_log(result, "the push result")
+    verdict = "recovered" if result.recovered else f"NOT recovered ({result.reason})"
+    if title is None:
+        title = (f"Fig. 7: {result.force:.0f} N {result.direction} push on the trunk for {result.duration:.3f} s "
+                 f"({result.impulse:.1f} N s), strategy '{result.strategy}': {verdict}")
+    fig, axes = _experiment_panels(biped, family, log, title, config, "simulated (push included)")
+    span = _push_interval(log)
+    if span is not None:
+        for ax in axes:
+            ax.axvspan(*span, color="tab:orange", alpha=0.3, lw=0, label="push" if ax is axes[0] else None)
+    return _finish(fig, axes, path, float(np.max(tracking_error(log, family))))
+
+
+def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=None, config: Config = DEFAULT,
+                title: str | None = None):
+    """Figure 8: CoP, p1, p2_dot and tracking error when the step must lengthen to avoid a hole.
+
+    Parameters
+    ----------
+    biped, family
+        The robot and reference family the run used.
+    result : experiments.HoleResult
+        The paper's choice, ``mode='reference'``: the reference of (16) moves to ``p1_target``.
+    path
+        PNG file to write; parent directories are created.
+    instant : experiments.HoleResult, optional
+        The ``mode='instant'`` run (p1 itself switched); its p1, pace and tracking error are
+        overlaid in red for comparison.
+    config
+        Supplies the QP's CoP margin [m] drawn in panel (a).
+    title
+        Overrides the figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        The figure, already saved and closed.
+    """
+    from .experiments import tracking_error
+
+    log = _check_log(result, "the hole result")
+    if title is None:
+        title = (f"Fig. 8: hole ahead, step lengthened by {result.delta * 100:+.0f} cm from the start of the 3rd step\n"
+                 f"blue: reference of (16) moved to p1 = {result.p1_target:.4f} m"
+                 + ("; red: p1 itself switched at once" if instant is not None else ""))
+    fig, axes = _experiment_panels(biped, family, log, title, config, "simulated")
+    ax_cop, ax_p1, ax_pace, ax_err = axes
+    ax_p1.axhline(result.p1_target, color="tab:green", lw=1.2, ls="--", label=f"p1 target = {result.p1_target:.4f} m")
+    for ax in axes:
+        ax.axvline(result.switch_time, color="tab:green", lw=1.2, ls=":",
+                   label="reference switched" if ax is ax_cop else None)
+    err_top = float(np.max(tracking_error(log, family)))
+    if instant is not None:
+        ilog = _check_log(instant, "the instant-switch result")
+        ierr = tracking_error(ilog, family)
+        ax_p1.plot(ilog.t, ilog.controller["p"][:, 0], color=_ALT, lw=1.0, label="p1, instant switch")
+        ax_pace.plot(ilog.t, ilog.controller["dp"][:, 1], color=_ALT, lw=1.0, label="p2_dot, instant switch")
+        # Under the reference run's line: after a few steps the two runs coincide.
+        ax_err.semilogy(ilog.t, np.maximum(ierr, _ERR_FLOOR), color=_ALT, lw=1.0, zorder=1,
+                        label="instant switch of p1")
+        ax_err.plot([], [], color="tab:blue", lw=1.2, label="reference of (16) moved")
+        err_top = max(err_top, float(np.max(ierr)))
+        ax_p1.set_xlim(min(log.t[0], ilog.t[0]), max(log.t[-1], ilog.t[-1]) * 1.015)
+    return _finish(fig, axes, path, err_top, loc="center right")
 
 
 def _save(fig, path: str | Path) -> Path:
