@@ -244,10 +244,11 @@ class _PushMonitor:
     def stop(self, ctrl: AdaptiveController, t: float, n: int) -> bool:
         _, _, _, status, command = ctrl.info()
         worst = float(np.max(self._G @ command - self._g))
-        if worst > COMPLIANCE_TOL:
+        if status == 2:
+            self.reason = (f"QP (17) infeasible at t={t:.3f} s: the least-violating p_ddot breaks (11) "
+                           f"by {max(worst, 0.0):.3g}")
+        elif worst > COMPLIANCE_TOL:
             self.reason = f"commanded u/wrench violate (11) by {worst:.3g} at t={t:.3f} s"
-        elif status == 2:
-            self.reason = f"QP infeasible (least-violating fallback) at t={t:.3f} s"
         return self.done or self.reason is not None
 
 
