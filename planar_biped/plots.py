@@ -56,30 +56,45 @@ def _draw(ax, pts: dict[str, np.ndarray], color, alpha: float = 1.0, lw: float =
 
 def figure4(biped: Biped, family: Family, path: str | Path, frames: int = 9) -> Path:
     """Stick figures of the preferred gait (top) and of the family's mid-step poses (bottom)."""
-    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(9, 7.5), gridspec_kw={"height_ratios": [1.1, 1]})
+    fig = plt.figure(figsize=(9, 8.2))
+    gs = fig.add_gridspec(2, 1, height_ratios=[1.0, 1.25])
+    ax1, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
     g = family.gaits[0]
     cmap = plt.get_cmap("viridis")
     for i, t in enumerate(np.linspace(0.0, g.duration, frames)):
         _draw(ax1, stick_points(biped, g.q(t)), cmap(i / (frames - 1)))
     ax1.axhline(0.0, color="k", lw=0.8)
-    ax1.set_title(f"(a) preferred gait: p1* = {g.step_length:.3f} m, T* = {g.duration:.3f} s "
-                  f"(paper 0.462 m, 0.462 s); colour: time 0 (dark) to T*")
+    ax1.set_title(f"(a) preferred gait: p1* = {g.step_length:.3f} m, T* = {g.duration:.3f} s (paper 0.462 m, 0.462 s)\n"
+                  f"{frames} poses, colour from time 0 (dark) to T* (yellow); thick: stance leg", fontsize=10)
     ax1.set_aspect("equal")
-    ax1.set_xlabel("x [m]")
+    ax1.set_xlabel("x [m] (stance sole at 0)")
     ax1.set_ylabel("z [m]")
+    # Two rows of drawings: one row of nine at the same scale would be a thin strip.
     lengths = sorted(x.step_length for x in family.gaits)
-    spacing = 1.0  # [m] between the drawings of successive step lengths
+    per_row = (len(lengths) + 1) // 2
+    dx, dz = 0.95, 1.45  # [m] between drawings, between rows
     for n, L in enumerate(lengths):
-        x0 = spacing * n
+        x0, z0 = dx * (n % per_row), -dz * (n // per_row)
         c = cmap(n / (len(lengths) - 1))
-        for t, alpha in ((family.T_star / 2, 0.4), (family.T_star, 1.0)):
-            _draw(ax2, stick_points(biped, family.positions(L, t), x_sole=x0), c, alpha=alpha)
-        ax2.text(x0 + L / 2, -0.15, f"p1 = {L:.3f}", ha="center", fontsize=8)
-    ax2.axhline(0.0, color="k", lw=0.8)
-    ax2.set_title("(b) family q1d(p1, p2) at p2 = T*/2 (faded) and T* (touchdown) for the nine step lengths")
+        for t, alpha in ((family.T_star / 2, 0.35), (family.T_star, 1.0)):
+            pts = stick_points(biped, family.positions(L, t), x_sole=x0)
+            _draw(ax2, {k: v + np.array([0.0, z0]) for k, v in pts.items()}, c, alpha=alpha)
+        ax2.plot([x0 - 0.25, x0 + 0.7], [z0, z0], color="k", lw=0.8)
+        star = "\n(= p1*)" if abs(L - family.p1_star) < 1e-9 else ""
+        ax2.text(x0 + 0.22, z0 - 0.1, f"p1 = {L:.3f} m{star}", ha="center", va="top", fontsize=9)
+    # Scale bar in the free slot of the second row (the axes carry no ticks).
+    xs = dx * (per_row - 1)
+    ax2.plot([xs - 0.05, xs + 0.45], [-dz + 0.45] * 2, color="k", lw=2)
+    ax2.text(xs + 0.2, -dz + 0.4, "0.5 m", ha="center", va="top", fontsize=9)
+    ax2.set_title("(b) family q1d(p1, p2) at p2 = T*/2 (faded) and p2 = T* (touchdown), for the nine step lengths",
+                  fontsize=10)
     ax2.set_aspect("equal")
-    ax2.set_xlabel("x [m] (each step drawn at its own offset)")
-    ax2.set_ylabel("z [m]")
+    ax2.set_xlim(-0.35, dx * (per_row - 1) + 0.8)
+    ax2.set_ylim(-dz - 0.4, 1.15)
+    ax2.set_xticks([])
+    ax2.set_yticks([])
+    for spine in ax2.spines.values():
+        spine.set_visible(False)
     fig.tight_layout()
     return _save(fig, path)
 
