@@ -31,6 +31,7 @@ from proxsuite import proxqp
 from .config import DEFAULT, ControlConfig
 from .errors import ParameterError
 from .impact import ImpactResult
+from .kernels import affine_wrench_torque, command, qp_rows, tracking_terms
 from .model import _STANCE_SIGN, NQ1, Biped
 
 STRATEGIES = ("none", "p1", "p2", "both")
@@ -202,7 +203,6 @@ class AdaptiveController:
         self._d = np.zeros(n_rows)
         self._fixed = [i for i in (0, 1) if i not in self.free]
         self._sign = _STANCE_SIGN
-        self._lower = np.tril_indices(NQ1 + 3, -1)
         self.p1_ref = family.p1_star
         #: Set to a list to record every QP (x_ref, C, d) solved, e.g. to benchmark solvers.
         self.qp_recorder: list | None = None
@@ -212,11 +212,48 @@ class AdaptiveController:
     # -- state of the parameters p ----------------------------------------------------
     def reset(self, p: np.ndarray | None = None, dp: np.ndarray | None = None, t: float = 0.0) -> None:
         """Start on the preferred motion, p = (p1*, 0), dp = (0, 1), unless told otherwise."""
-        self.p = np.array([self.family.p1_star, 0.0]) if p is None else np.array(p, dtype=float)
-        self.dp = np.array([0.0, 1.0]) if dp is None else np.array(dp, dtype=float)
-        self.ddp = np.zeros(2)
+        self.p = (self.family.p1_star, 0.0) if p is None else p
+        self.dp = (0.0, 1.0) if dp is None else dp
+        self.ddp = (0.0, 0.0)
         self._t_last = t
-        self._info = (self.p.copy(), self.dp.copy(), self.ddp.copy(), 0, np.zeros(NQ1 + 3))
+        self._info = (self.p, self.dp, self.ddp, 0, np.zeros(NQ1 + 3))
+
+    # p, dp and ddp are kept as Python floats (scalar arithmetic is ~20x cheaper than on
+    # 2-element arrays) and shown as read-only arrays, so that ``ctrl.p[0] = x`` fails
+    # loudly instead of changing a copy; assign a whole vector or use ``set_p1``.
+    @property
+    def p(self) -> np.ndarray:
+        """(p1 [m], p2 [s]), read-only."""
+        return _frozen(self._p1, self._p2)
+
+    @p.setter
+    def p(self, value) -> None:
+        self._p1, self._p2 = (float(x) for x in value)
+
+    @property
+    def dp(self) -> np.ndarray:
+        """(p1_dot [m/s], p2_dot [-]), read-only."""
+        return _frozen(self._dp1, self._dp2)
+
+    @dp.setter
+    def dp(self, value) -> None:
+        self._dp1, self._dp2 = (float(x) for x in value)
+
+    @property
+    def ddp(self) -> np.ndarray:
+        """(p1_ddot [m/s^2], p2_ddot [1/s]) chosen at the last tick, read-only."""
+        return _frozen(self._ddp1, self._ddp2)
+
+    @ddp.setter
+    def ddp(self, value) -> None:
+        self._ddp1, self._ddp2 = (float(x) for x in value)
+
+    def set_p1(self, p1: float) -> None:
+        """Switch the step length p1 itself at once (the paper's instantaneous switch, 5.2)."""
+        lo, hi = self.config.p1_domain
+        if not (np.isfinite(p1) and lo <= p1 <= hi):
+            raise ParameterError(f"p1 = {p1} m is outside the family's domain [{lo}, {hi}] m")
+        self._p1 = float(p1)
 
     def set_reference(self, p1_ref: float) -> None:
         """Move the step-length reference of (16), e.g. to avoid a hole (section 5.2)."""
@@ -228,22 +265,25 @@ class AdaptiveController:
     def regulation(self) -> np.ndarray:
         """The PD regulation (16) of the walking parameters towards (p1_ref, p2_dot = 1)."""
         c = self.config
-        return np.array([-c.k1 * (self.p[0] - self.p1_ref) - c.k2 * self.dp[0], -c.k3 * (self.dp[1] - 1.0)])
+        return np.array([-c.k1 * (self._p1 - self.p1_ref) - c.k2 * self._dp1, -c.k3 * (self._dp2 - 1.0)])
 
     def on_impact(self, t: float, state, result: ImpactResult) -> None:
         self._advance(t)
-        self.p[1] = 0.0  # a new step: the virtual time restarts
+        self._p2 = 0.0  # a new step: the virtual time restarts
 
     def _advance(self, t: float) -> None:
         """Integrate p with the p_ddot held since the last call (exact for constant p_ddot)."""
         h = t - self._t_last
         if h > 0.0:
-            self.p += h * self.dp + (0.5 * h * h) * self.ddp
-            self.dp += h * self.ddp
+            hh = 0.5 * h * h
+            self._p1 += h * self._dp1 + hh * self._ddp1
+            self._p2 += h * self._dp2 + hh * self._ddp2
+            self._dp1 += h * self._ddp1
+            self._dp2 += h * self._ddp2
             self._t_last = t
         lo, hi = self.config.p1_domain
-        if not lo <= self.p[0] <= hi:
-            self.p[0] = min(max(self.p[0], lo), hi)
+        if not lo <= self._p1 <= hi:
+            self._p1 = min(max(self._p1, lo), hi)
 
     # -- one tick -------------------------------------------------------------------------
     def torque(self, t: float, state) -> np.ndarray:
@@ -251,61 +291,43 @@ class AdaptiveController:
         self._advance(t)
         q, dq = state.q1, state.dq1
         stance = self.biped.stance[state.side]
-        p1, p2 = self.p
-        dp1, dp2 = self.dp
-        ddp1, ddp2 = self.ddp
+        p1, p2, dp1, dp2 = self._p1, self._p2, self._dp1, self._dp2
+        ddp1, ddp2 = self._ddp1, self._ddp2
         # The law is evaluated at the middle of the hold interval (module docstring).
         h = 0.0
         if self.config.zoh_midpoint:
             h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
         hh = 0.5 * h * h
-        dpm = np.array([dp1 + h * ddp1, dp2 + h * ddp2])
-        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), dpm)
-        # (14) at the mid-interval state q + h dq + h^2/2 v, dq + h v, which depends on v:
-        # v = J p_ddot + n - K (q_mid - q1d) - Lambda (dq_mid - J dp) solves in closed form to
-        # v = (J p_ddot + c0) / (1 + K h^2/2 + Lambda h).
-        kp, kd = self.kp, self.kd
-        scale = 1.0 / (1.0 + kp * hh + kd * h)
-        Je = J * scale
-        ce = (n + kd * (J @ dpm - dq) - kp * (q + h * dq - qd)) * scale
-        # The dynamics are evaluated at the mid-interval state predicted with last tick's p_ddot.
-        v_guess = Je @ self.ddp + ce
-        sign = self._sign
-        stance._q[3:] = sign * (q + h * dq + hh * v_guess)
-        stance._v[3:] = sign * (dq + h * v_guess)
+        dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
+        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
+        # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
+        sje, sce, stance._q[3:], stance._v[3:] = tracking_terms(
+            q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd, self._sign)
+        # (7)-(8): [lambda; u'] = M (S v) + N q_dot + G, affine in p_ddot as WJ p_ddot + base.
         M = pin.crba(stance.floating, stance.data, stance._q)
-        M[self._lower] = M.T[self._lower]  # crba fills the upper triangle only
-        W = M[:, 3:]
-        # [lambda; u'] = W S v + N q_dot + G: affine in p_ddot, (7)-(8).
-        WJ = W @ (sign[:, None] * Je)
-        base = W @ (sign * ce) + pin.rnea(stance.floating, stance.data, stance._q, stance._v, stance._a)
+        rnea0 = pin.rnea(stance.floating, stance.data, stance._q, stance._v, stance._a)
+        WJ, base = affine_wrench_torque(M, rnea0, sje, sce)
         c = self.config
-        ddp_x = np.array([-c.k1 * (p1 - self.p1_ref) - c.k2 * dp1, -c.k3 * (dp2 - 1.0)])
+        ddp_x = (-c.k1 * (p1 - self.p1_ref) - c.k2 * dp1, -c.k3 * (dp2 - 1.0))  # (16)
         status = 0
         if self.free:
-            ddp, status = self._solve_qp(ddp_x, WJ, base)
-        elif self.strategy == "none":
-            ddp = np.zeros(2)
-        else:
-            ddp = ddp_x
-        command = WJ @ ddp + base
-        self.ddp = ddp
-        self._info = (self.p.copy(), self.dp.copy(), ddp, status, command)
-        return sign * command[3:]
+            ddp1, ddp2, status = self._solve_qp(ddp_x, WJ, base)
+        else:  # 'none': pure tracking of the fixed trajectory
+            ddp1 = ddp2 = 0.0
+        commanded, u = command(WJ, base, ddp1, ddp2, self._sign)
+        self._ddp1, self._ddp2 = ddp1, ddp2
+        self._info = ((p1, p2), (dp1, dp2), (ddp1, ddp2), status, commanded)
+        return u
 
-    def _solve_qp(self, ddp_x: np.ndarray, WJ: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, int]:
+    def _solve_qp(self, ddp_x: tuple[float, float], WJ: np.ndarray, base: np.ndarray) -> tuple[float, float, int]:
         """(17): p_ddot closest to (16) such that the commanded u and wrench satisfy (15)."""
         free = self.free
         m = self._G.shape[0]
         C, d = self._C, self._d
-        A = self._G @ WJ
-        rhs = self._g - self._G @ base
         if self._fixed:
-            rhs -= A[:, self._fixed[0]] * ddp_x[self._fixed[0]]
-            C[:m, 0] = A[:, free[0]]
+            qp_rows(self._G, self._g, WJ, base, free[0], -1, ddp_x[self._fixed[0]], C, d)
         else:
-            C[:m] = A
-        d[:m] = rhs
+            qp_rows(self._G, self._g, WJ, base, 0, 1, 0.0, C, d)
         cfg = self.config
         k = cfg.domain_rate
         row = m
@@ -313,33 +335,32 @@ class AdaptiveController:
             # Second-order barrier: p1 approaches a domain edge at most critically damped.
             lo, hi = cfg.p1_domain
             j = free.index(0)
-            damping = 2.0 * k * self.dp[0]
-            C[row, j], d[row] = 1.0, k * k * (hi - self.p[0]) - damping
-            C[row + 1, j], d[row + 1] = -1.0, -(k * k * (lo - self.p[0]) - damping)
+            damping = 2.0 * k * self._dp1
+            C[row, j], d[row] = 1.0, k * k * (hi - self._p1) - damping
+            C[row + 1, j], d[row + 1] = -1.0, -(k * k * (lo - self._p1) - damping)
             row += 2
         if 1 in free:
-            C[row, free.index(1)], d[row] = -1.0, -k * (cfg.min_pace - self.dp[1])
-        x_ref = ddp_x[list(free)] if self._fixed else ddp_x
+            C[row, free.index(1)], d[row] = -1.0, -k * (cfg.min_pace - self._dp2)
+        x_ref = np.array([ddp_x[i] for i in free])
         if self.qp_recorder is not None:
             self.qp_recorder.append((x_ref.copy(), C.copy(), d.copy()))
         result = self.qp.solve(x_ref, C, d)
         self.last_qp = result
-        if self._fixed:
-            ddp = ddp_x.copy()
-            ddp[free[0]] = result.x[0]
-        else:
-            ddp = result.x
-        return ddp, 1 if result.status == "solved" else 2
+        ddp = list(ddp_x)
+        for j, i in enumerate(free):
+            ddp[i] = float(result.x[j])
+        return ddp[0], ddp[1], 1 if result.status == "solved" else 2
 
     def info(self) -> tuple:
         """This tick's values, named by ``INFO_KEYS``: p, dp, ddp, QP status (0 no QP,
-        1 solved, 2 relaxed) and the commanded [lambda; u'] (see ``commanded_wrench_torque``)."""
+        1 solved, 2 relaxed) and the commanded [lambda; u'] (``experiments.commanded`` splits it)."""
         return self._info
 
-    def commanded_wrench_torque(self, commanded: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Split logged ``commanded`` rows (n, 8) into the wrench (n, 3) and the torques u (n, 5)."""
-        commanded = np.atleast_2d(commanded)
-        return commanded[:, :3], commanded[:, 3:] * self._sign
+
+def _frozen(a: float, b: float) -> np.ndarray:
+    out = np.array((a, b))
+    out.flags.writeable = False
+    return out
 
 
 def _rnea_order(G: np.ndarray) -> np.ndarray:

@@ -12,6 +12,7 @@ Scripts print and plot; these functions only compute.
 
 from __future__ import annotations
 
+import numbers
 import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor
@@ -157,8 +158,15 @@ class PushResult:
         return self.force * self.duration
 
 
+def _check_number(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+
+
 def _check_push_args(force, direction, phase, duration, strategy):
     check_strategy(strategy)
+    for name, value in (("push force", force), ("push phase", phase), ("push duration", duration)):
+        _check_number(name, value)
     if not (np.isfinite(force) and force >= 0):
         raise ParameterError(f"push force must be a finite non-negative number of newtons, got {force}")
     if not (np.isfinite(duration) and duration > 0):
@@ -415,6 +423,10 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
     """
     if mode not in ("reference", "instant"):
         raise ParameterError(f"mode must be 'reference' or 'instant', got {mode!r}")
+    _check_number("delta", delta)
+    if not (isinstance(n_steps, int) and n_steps > config.push.step):
+        raise ParameterError(f"n_steps must be an integer above {config.push.step}: the step lengthens "
+                             f"from step {config.push.step} on, got {n_steps!r}")
     check_strategy(strategy)
     if biped is None or family is None:
         biped, family = load_setup(config=config)
@@ -430,7 +442,7 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
         if n == switch:
             ctrl.set_reference(target)
             if mode == "instant":
-                ctrl.p[0] = target  # the switch the paper argues against (section 5.2)
+                ctrl.set_p1(target)  # the switch the paper argues against (section 5.2)
             switched["t"] = ctrl._t_last
 
     log, ctrl, touchdowns = _simulate(biped, family, strategy, config, (n_steps + 0.5) * family.T_star * 1.5,

@@ -29,6 +29,7 @@ from .casadi_dynamics import StanceFunctions
 from .config import DEFAULT, DEFAULT_FAMILY, GaitConfig
 from .errors import FamilyError, ParameterError
 from .gaits import NCOEF, RELABEL_POSITION, Gait
+from .kernels import family_eval
 from .model import _STANCE_SIGN, NQ1, Biped
 
 FORMAT_VERSION = 1
@@ -79,18 +80,6 @@ def _powers(x: float, n: int = NCOEF) -> np.ndarray:
     return x ** np.arange(n)
 
 
-#: Where (dq1d/dp1, dq1d/dp2) sit in the derivative table Y[a, b].
-_J_INDEX = (np.array([1, 0]), np.array([0, 1]))
-
-
-def _power_derivatives(x: float) -> np.ndarray:
-    """[x^k; d/dx x^k; d2/dx2 x^k] for k = 0..4, shape (3, 5)."""
-    # Written out: numpy's elementwise power is several times slower at this size.
-    x2 = x * x
-    x3 = x2 * x
-    return np.array([[1.0, x, x2, x3, x2 * x2],
-                     [0.0, 1.0, 2.0 * x, 3.0 * x2, 4.0 * x3],
-                     [0.0, 0.0, 2.0, 6.0 * x, 12.0 * x2]])
 
 
 def _p2_conditions(T: float) -> np.ndarray:
@@ -117,7 +106,7 @@ class Family:
 
     def __init__(self, coefficients: np.ndarray, p1_star: float, T_star: float,
                  domain: tuple[float, float], gaits: list[Gait], urdf_sha256: str, settings: dict):
-        self.coefficients = np.asarray(coefficients, dtype=float)
+        self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
         if self.coefficients.shape != (NQ1, NCOEF, NCOEF):
             raise FamilyError(f"coefficients must be ({NQ1}, {NCOEF}, {NCOEF}), got {self.coefficients.shape}")
         self.p1_star = float(p1_star)
@@ -126,17 +115,9 @@ class Family:
         self.gaits = list(gaits)
         self.urdf_sha256 = urdf_sha256
         self.settings = settings
-        # a[i, k, j] laid out as [k, (j, i)] for the first matmul of ``_derivative_table``.
-        self._by_k = np.ascontiguousarray(self.coefficients.transpose(1, 2, 0).reshape(NCOEF, NCOEF * NQ1))
         self.fit_errors, self.fit_velocity_errors = self._fit_errors()
 
     # -- evaluation (runs every control tick) -------------------------------------------
-    def _derivative_table(self, p1: float, p2: float) -> np.ndarray:
-        """Y[a, b, i] = d^(a+b) q1d_i / dp1^a dp2^b for a, b in 0..2."""
-        # Contract the p1 powers first (one matmul), then the p2 powers (one batched matmul).
-        T1 = (_power_derivatives(p1) @ self._by_k).reshape(3, NCOEF, NQ1)  # [a, j, i]
-        return _power_derivatives(p2) @ T1  # [a, b, i]
-
     def evaluate(self, p, dp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """q1d(p) [rad], J(p) = dq1d/dp (5x2) and n(p, dp) = (dJ/dt) dp (5,).
 
@@ -152,11 +133,8 @@ class Family:
         lo, hi = self.domain[0]
         if not lo - _DOMAIN_SLACK <= p1 <= hi + _DOMAIN_SLACK:
             raise ParameterError(f"step length p1 = {p1} m is outside the family's domain [{lo}, {hi}] m")
-        d1, d2 = float(dp[0]), float(dp[1])
-        Y = self._derivative_table(p1, p2)
         # n = d/dt (J) dp with p moving at dp: the second derivatives contracted twice.
-        n = Y[2, 0] * (d1 * d1) + Y[1, 1] * (2.0 * d1 * d2) + Y[0, 2] * (d2 * d2)
-        return Y[0, 0], Y[_J_INDEX].T, n
+        return family_eval(self.coefficients, p1, p2, float(dp[0]), float(dp[1]))
 
     def positions_along(self, p: np.ndarray) -> np.ndarray:
         """q1d at many parameter points p (n, 2) [rad], shape (n, 5); no domain check."""

@@ -25,6 +25,7 @@ import pinocchio as pin
 from .config import DEFAULT, SimConfig
 from .errors import ParameterError
 from .impact import ImpactResult, impact
+from .kernels import rk4_combine, rk4_stage
 from .model import _STANCE_SIGN, NQ1, Biped, StanceModel, check_side, check_vector, other_side
 
 
@@ -232,14 +233,16 @@ class Simulator:
         for a, b in zip(cuts[:-1], cuts[1:], strict=True):
             h = b - a
             push = self._push_at(0.5 * (a + b)) if self.pushes else None
-            k1v = self._accel(stance, q, v, tau, push)
+            k1 = self._accel(stance, q, v, tau, push)
             if first is not None and a == t0:
-                first.append(k1v)
-            k2v = self._accel(stance, q + 0.5 * h * v, v + 0.5 * h * k1v, tau, push)
-            k3v = self._accel(stance, q + 0.5 * h * (v + 0.5 * h * k1v), v + 0.5 * h * k2v, tau, push)
-            k4v = self._accel(stance, q + h * (v + 0.5 * h * k2v), v + h * k3v, tau, push)
-            q = q + h * (v + h / 6.0 * (k1v + k2v + k3v))
-            v = v + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+                first.append(k1)
+            q2, v2 = rk4_stage(q, v, v, k1, 0.5 * h)
+            k2 = self._accel(stance, q2, v2, tau, push)
+            q3, v3 = rk4_stage(q, v, v2, k2, 0.5 * h)
+            k3 = self._accel(stance, q3, v3, tau, push)
+            q4, v4 = rk4_stage(q, v, v3, k3, h)
+            k4 = self._accel(stance, q4, v4, tau, push)
+            q, v = rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h)
         return q, v
 
     @staticmethod

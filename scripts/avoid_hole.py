@@ -43,9 +43,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{err['between_impacts']:.2e} rad between impacts, {err['at_impacts']:.2e} rad at impacts"
               + (f", FELL: {r.fell}" if r.fell else ""))
     if args.figure:
+        from planar_biped.experiments import load_setup
         from planar_biped.plots import figure_hole
 
-        figure_hole(smooth, args.figure)
+        biped, family = load_setup()
+        figure_hole(biped, family, smooth, args.figure, instant=instant)
         print(f"wrote {args.figure}")
     if args.json:
         payload = _summary(smooth)

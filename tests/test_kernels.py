@@ -1,0 +1,83 @@
+"""The compiled kernels equal the plain linear algebra they stand for."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from planar_biped import kernels
+from planar_biped.model import _STANCE_SIGN
+
+
+def test_family_eval_matches_the_polynomial_and_its_derivatives(rng):
+    a = rng.normal(size=(5, 5, 5))
+    p1, p2, d1, d2 = 0.43, 0.17, 0.3, 1.2
+    q, J, n = kernels.family_eval(a, p1, p2, d1, d2)
+
+    def value(x1, x2):
+        return np.einsum("ikj,k,j->i", a, x1 ** np.arange(5), x2 ** np.arange(5))
+
+    np.testing.assert_allclose(q, value(p1, p2), rtol=1e-13)
+    eps = 1e-6
+    J_fd = np.column_stack([(value(p1 + eps, p2) - value(p1 - eps, p2)) / (2 * eps),
+                            (value(p1, p2 + eps) - value(p1, p2 - eps)) / (2 * eps)])
+    np.testing.assert_allclose(J, J_fd, rtol=1e-7, atol=1e-8)
+    # n = d/dt(J) dp along p(t) = p + dp t: the second derivative of q1d(p + dp t) at t = 0.
+    along = [value(p1 + d1 * t, p2 + d2 * t) for t in (-1e-4, 0.0, 1e-4)]
+    np.testing.assert_allclose(n, (along[0] - 2 * along[1] + along[2]) / 1e-8, rtol=1e-5, atol=1e-5)
+
+
+def test_tracking_terms_solve_the_mid_interval_law(rng):
+    q, dq, qd, n = (rng.normal(size=5) for _ in range(4))
+    J = rng.normal(size=(5, 2))
+    dpm, ddp = rng.normal(size=2), rng.normal(size=2)
+    h, kp, kd = 5e-4, 400.0, 40.0
+    sje, sce, qm, dqm = kernels.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, _STANCE_SIGN)
+    s = _STANCE_SIGN
+    v = (sje @ ddp + sce) * s
+    # v satisfies (14) at the mid-interval state it produces itself.
+    q_mid, dq_mid = q + h * dq + 0.5 * h * h * v, dq + h * v
+    law = J @ ddp + n - kp * (q_mid - qd) - kd * (dq_mid - J @ dpm)
+    np.testing.assert_allclose(v, law, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(qm * s, q_mid, atol=1e-15)
+    np.testing.assert_allclose(dqm * s, dq_mid, atol=1e-15)
+
+
+def test_affine_map_uses_the_symmetric_mass_matrix(biped, rng):
+    stance = biped.stance["left"]
+    q = np.concatenate([np.zeros(3), rng.normal(size=5)])
+    M = pin.crba(stance.floating, stance.data, q).copy()
+    full = np.triu(M) + np.triu(M, 1).T
+    rnea0, sje, sce = rng.normal(size=8), rng.normal(size=(5, 2)), rng.normal(size=5)
+    WJ, base = kernels.affine_wrench_torque(M, rnea0, sje, sce)
+    np.testing.assert_allclose(WJ, full[:, 3:] @ sje, rtol=1e-13)
+    np.testing.assert_allclose(base, full[:, 3:] @ sce + rnea0, rtol=1e-13)
+
+
+def test_qp_rows_and_command(rng):
+    G, g = rng.normal(size=(15, 8)), rng.normal(size=15)
+    WJ, base = rng.normal(size=(8, 2)), rng.normal(size=8)
+    C, d = np.zeros((15, 2)), np.zeros(15)
+    kernels.qp_rows(G, g, WJ, base, 0, 1, 0.0, C, d)
+    np.testing.assert_allclose(C, G @ WJ, rtol=1e-13)
+    np.testing.assert_allclose(d, g - G @ base, rtol=1e-12)
+    C1, d1 = np.zeros((15, 1)), np.zeros(15)
+    kernels.qp_rows(G, g, WJ, base, 1, -1, 0.7, C1, d1)  # p2_ddot free, p1_ddot held at 0.7
+    np.testing.assert_allclose(C1[:, 0], (G @ WJ)[:, 1], rtol=1e-13)
+    np.testing.assert_allclose(d1, g - G @ base - (G @ WJ)[:, 0] * 0.7, rtol=1e-12)
+    out, u = kernels.command(WJ, base, 0.3, -0.2, _STANCE_SIGN)
+    np.testing.assert_allclose(out, WJ @ [0.3, -0.2] + base, rtol=1e-13)
+    np.testing.assert_allclose(u, _STANCE_SIGN * out[3:], rtol=1e-13)
+
+
+def test_rk4_kernels_integrate_a_harmonic_oscillator():
+    # q'' = -q from (1, 0): exact solution cos t; RK4's error over 1 s at h = 1e-2 is ~1e-10.
+    q, v, h = np.array([1.0]), np.array([0.0]), 1e-2
+    for _ in range(100):
+        k1 = -q
+        q2, v2 = kernels.rk4_stage(q, v, v, k1, 0.5 * h)
+        q3, v3 = kernels.rk4_stage(q, v, v2, -q2, 0.5 * h)
+        q4, v4 = kernels.rk4_stage(q, v, v3, -q3, h)
+        q, v = kernels.rk4_combine(q, v, v2, v3, v4, k1, -q2, -q3, -q4, h)
+    assert abs(q[0] - np.cos(1.0)) < 1e-9
+    assert abs(v[0] + np.sin(1.0)) < 1e-9
