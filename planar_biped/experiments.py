@@ -19,6 +19,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -275,12 +276,28 @@ class TrialSpec:
     family_path: str
 
 
-def run_trial(spec: TrialSpec) -> tuple[float, bool, str]:
-    """Run one trial in this process (or a worker); returns (force, recovered, reason)."""
+class Trial(NamedTuple):
+    """One push trial's outcome.
+
+    Attributes:
+        force: push magnitude [N].
+        recovered: DESIGN.md's verdict (on the commanded torques and wrench).
+        reason: why not, or 'recovered'.
+        physical_violation: worst violation of (11) by the simulated wrench, push included [N or N m].
+    """
+
+    force: float
+    recovered: bool
+    reason: str
+    physical_violation: float
+
+
+def run_trial(spec: TrialSpec) -> Trial:
+    """Run one trial in this process (or a worker)."""
     biped, family = load_setup(spec.urdf, spec.family_path, spec.config)
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
                    biped, family, keep_log=False)
-    return res.force, res.recovered, res.reason
+    return Trial(res.force, res.recovered, res.reason, res.physical_violation)
 
 
 @dataclass
@@ -293,7 +310,7 @@ class MaxPush:
         first_failure_N: smallest grid force that failed [N].
         failure_reason: why it failed.
         non_monotone: grid forces above the first failure that recover again.
-        trials: every (force, recovered, reason) tried.
+        trials: every trial, in the order run.
     """
 
     strategy: str
@@ -302,7 +319,12 @@ class MaxPush:
     first_failure_N: float
     failure_reason: str
     non_monotone: list[float]
-    trials: list[tuple[float, bool, str]]
+    trials: list[Trial]
+
+    @property
+    def physical_violation(self) -> float:
+        """The physical check at the maximum push: how far the simulated wrench left (11)."""
+        return next(t.physical_violation for t in self.trials if t.force == self.max_push_N)
 
 
 def _search(config: Config, batch: int, lookahead: int):
@@ -316,29 +338,30 @@ def _search(config: Config, batch: int, lookahead: int):
         forces = [grid * (k + i) for i in range(batch)]
         results = yield forces
         trials += results
-        for f, ok, why in results:
-            if ok and failed is None:
-                last_ok = f
-            elif not ok and failed is None:
-                failed, reason = f, why
+        for trial in results:
+            if failed is None:
+                if trial.recovered:
+                    last_ok = trial.force
+                else:
+                    failed, reason = trial.force, trial.reason
         k += batch
         if k * grid > 1e5:
             raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
     # Look past the first failure for recoveries (non-monotone behaviour).
     beyond = [failed + grid * (i + 1) for i in range(lookahead)]
-    known = {f for f, _, _ in trials}
+    known = {t.force for t in trials}
     results = (yield [f for f in beyond if f not in known]) if any(f not in known for f in beyond) else []
     trials += results
-    non_monotone = sorted(f for f, ok, _ in trials if ok and f > failed)
+    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
     lo, hi = last_ok, failed
     while hi - lo > proto.resolution:
         mid = round(0.5 * (lo + hi), 6)
-        (f, ok, why), = yield [mid]
-        trials.append((f, ok, why))
-        if ok:
+        (trial,) = yield [mid]
+        trials.append(trial)
+        if trial.recovered:
             lo = mid
         else:
-            hi, reason = mid, why
+            hi, reason = mid, trial.reason
     return lo, failed, reason, non_monotone, trials
 
 

@@ -56,11 +56,14 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     bar.close()
     wall = time.perf_counter() - start
-    print(f"\n{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}  first failure")
+    print(f"\n{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}{'physical':>10}  "
+          "first failure")
     for s, r in results.items():
         note = f" (recovers again at {', '.join(f'{f:g}' for f in r.non_monotone)} N)" if r.non_monotone else ""
-        print(f"{s:<9}{r.max_push_N:>14.0f}{r.impulse_Ns:>15.3f}{PAPER_MAX_PUSH[s]:>11.0f}  "
-              f"{r.first_failure_N:g} N: {r.failure_reason}{note}")
+        print(f"{s:<9}{r.max_push_N:>14.0f}{r.impulse_Ns:>15.3f}{PAPER_MAX_PUSH[s]:>11.0f}"
+              f"{r.physical_violation:>10.2f}  {r.first_failure_N:g} N: {r.failure_reason}{note}")
+    print("physical: worst violation of (11) by the simulated wrench at the maximum push, push included "
+          "(> 0: the real contact would have slipped or tipped during the push) [N or N m]")
     print(f"wall time {wall:.1f} s with {args.workers} worker(s)")
     if args.json:
         payload = {"direction": args.direction, "phase": args.phase, "duration_s": args.duration,
@@ -68,8 +71,8 @@ def main(argv: list[str] | None = None) -> int:
                    "strategies": {s: {"max_push_N": r.max_push_N, "impulse_Ns": r.impulse_Ns,
                                       "paper_N": PAPER_MAX_PUSH[s], "first_failure_N": r.first_failure_N,
                                       "failure_reason": r.failure_reason, "non_monotone_N": r.non_monotone,
-                                      "trials": [{"force_N": f, "recovered": ok, "reason": why}
-                                                 for f, ok, why in r.trials]}
+                                      "physical_violation_at_max": r.physical_violation,
+                                      "trials": [t._asdict() for t in r.trials]}
                                   for s, r in results.items()}}
         # Flat keys too, for quick access: max_push_N[strategy], impulse_Ns[strategy].
         payload["max_push_N"] = {s: r.max_push_N for s, r in results.items()}

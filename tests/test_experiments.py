@@ -152,7 +152,7 @@ def test_coarse_push_sweep_orders_the_strategies():
     for m in res.values():
         assert m.max_push_N < m.first_failure_N <= m.max_push_N + cfg.push.grid
         assert m.impulse_Ns == pytest.approx(m.max_push_N * DEFAULT.push.duration)
-        assert all(ok for f, ok, _ in m.trials if f <= m.max_push_N)
+        assert all(t.recovered for t in m.trials if t.force <= m.max_push_N)
     assert res["none"].max_push_N < res["both"].max_push_N
     assert res["none"].max_push_N <= res["p1"].max_push_N
     assert res["none"].max_push_N <= res["p2"].max_push_N
