@@ -262,10 +262,10 @@ class AdaptiveController:
             raise ParameterError(f"p1 reference {p1_ref} m is outside the family's domain [{lo}, {hi}] m")
         self.p1_ref = float(p1_ref)
 
-    def regulation(self) -> np.ndarray:
+    def regulation(self) -> tuple[float, float]:
         """The PD regulation (16) of the walking parameters towards (p1_ref, p2_dot = 1)."""
         c = self.config
-        return np.array([-c.k1 * (self._p1 - self.p1_ref) - c.k2 * self._dp1, -c.k3 * (self._dp2 - 1.0)])
+        return (-c.k1 * (self._p1 - self.p1_ref) - c.k2 * self._dp1, -c.k3 * (self._dp2 - 1.0))
 
     def on_impact(self, t: float, state, result: ImpactResult) -> None:
         self._advance(t)
@@ -307,8 +307,7 @@ class AdaptiveController:
         M = pin.crba(stance.floating, stance.data, stance._q)
         rnea0 = pin.rnea(stance.floating, stance.data, stance._q, stance._v, stance._a)
         WJ, base = affine_wrench_torque(M, rnea0, sje, sce)
-        c = self.config
-        ddp_x = (-c.k1 * (p1 - self.p1_ref) - c.k2 * dp1, -c.k3 * (dp2 - 1.0))  # (16)
+        ddp_x = self.regulation()
         status = 0
         if self.free:
             ddp1, ddp2, status = self._solve_qp(ddp_x, WJ, base)

@@ -13,7 +13,6 @@ Scripts print and plot; these functions only compute.
 from __future__ import annotations
 
 import numbers
-import time
 from collections.abc import Callable, Iterable
 from concurrent.futures import Executor
 from dataclasses import dataclass, field, replace
@@ -490,10 +489,3 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
                       tracking_error_rad={"between_impacts": float(np.max(err[~near], initial=0.0)),
                                           "at_impacts": float(np.max(err[near], initial=0.0))},
                       switch_time=t_switch, fell=None if fell is None else f"{fell.kind}: {fell.info}", log=log)
-
-
-def timed(fn: Callable, *args, **kwargs):
-    """(result, wall seconds) of ``fn(*args, **kwargs)``."""
-    start = time.perf_counter()
-    out = fn(*args, **kwargs)
-    return out, time.perf_counter() - start
