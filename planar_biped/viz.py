@@ -77,7 +77,7 @@ class Playback:
         cop: world x of the centre of pressure [m]; NaN where the foot carries no load.
         push: push force (fx, fz) [N] to draw at each frame (see ``resample``'s ``push_hold``).
         push_point: world (x, z) of the trunk's centre of mass [m].
-        footprints: (appearance time [s], world x of the sole [m]) for each stance foot.
+        footprints: (appearance time [s], world x of the sole [m], side) for each stance foot.
     """
 
     fps: float
@@ -89,7 +89,7 @@ class Playback:
     cop: np.ndarray
     push: np.ndarray
     push_point: np.ndarray
-    footprints: list[tuple[float, float]] = field(default_factory=list)
+    footprints: list[tuple[float, float, str]] = field(default_factory=list)
 
     @property
     def n_frames(self) -> int:
@@ -120,35 +120,49 @@ def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, p
             raise ParameterError(f"{name} must be a positive number, got {value}")
     if not (np.isfinite(push_hold) and push_hold >= 0):
         raise ParameterError(f"push_hold must be a non-negative number of seconds, got {push_hold}")
-    n_rows = len(log.t)
-    if n_rows == 0:
+    if len(log.t) == 0:
         raise ParameterError("the log is empty: nothing to play")
-    q_rows = np.array([biped.full_state(s, x, q1)[0] for s, x, q1 in zip(log.side, log.x_sole, log.q1, strict=True)])
-    duration = float(log.t[-1] - log.t[0])
-    n_frames = int(np.floor(duration / speed * fps + 1e-9)) + 1
-    t = log.t[0] + np.arange(n_frames) * speed / fps
+    rows_t, rows_side, rows_x, rows_q1 = log.t, log.side, log.x_sole, log.q1
+    rows_cop, rows_push = log.cop, log.push
+    # A run stopped by a touchdown ends on the tick before it; its last row is then the
+    # post-impact state (log.final) at the impact instant, so the last landing shows.
+    touchdowns = log.touchdowns()
+    if touchdowns and touchdowns[-1].t > log.t[-1] + 1e-12:
+        f = log.final
+        rows_t = np.append(log.t, touchdowns[-1].t)
+        rows_side = np.append(log.side, f.side)
+        rows_x = np.append(log.x_sole, f.x_sole)
+        rows_q1 = np.vstack([log.q1, f.q1])
+        rows_cop = np.append(log.cop, np.nan)  # its wrench is not simulated
+        rows_push = np.vstack([log.push, np.zeros(2)])
+    n_rows = len(rows_t)
+    q_rows = np.array([biped.full_state(s, x, q1)[0] for s, x, q1 in zip(rows_side, rows_x, rows_q1, strict=True)])
+    duration = float(rows_t[-1] - rows_t[0])
+    # The last frame is the last row (clipped there: its interval may be shorter than the others).
+    n_frames = int(np.ceil(duration / speed * fps - 1e-9)) + 1
+    t = np.minimum(rows_t[0] + np.arange(n_frames) * speed / fps, rows_t[-1])
     # Row at or before each frame; side="right" picks the post-impact row of a duplicated time.
-    idx = np.clip(np.searchsorted(log.t, t, side="right") - 1, 0, n_rows - 1)
+    idx = np.clip(np.searchsorted(rows_t, t, side="right") - 1, 0, n_rows - 1)
     nxt = np.minimum(idx + 1, n_rows - 1)
-    span = log.t[nxt] - log.t[idx]
-    w = np.where(span > 0, (t - log.t[idx]) / np.where(span > 0, span, 1.0), 0.0)
+    span = rows_t[nxt] - rows_t[idx]
+    w = np.where(span > 0, (t - rows_t[idx]) / np.where(span > 0, span, 1.0), 0.0)
     q = (1 - w)[:, None] * q_rows[idx] + w[:, None] * q_rows[nxt]
     # Rows pushed within the hold window before each frame (in simulated time).
     hold = max(1.0 / fps, push_hold) * speed
-    pushed = np.linalg.norm(log.push, axis=1) > 0
+    pushed = np.linalg.norm(rows_push, axis=1) > 0
     push = np.zeros((n_frames, 2))
     for k, tk in enumerate(t):
-        window = np.flatnonzero(pushed & (log.t <= tk + 1e-12) & (log.t > tk - hold))
+        window = np.flatnonzero(pushed & (rows_t <= tk + 1e-12) & (rows_t > tk - hold))
         if window.size:
-            push[k] = log.push[window[-1]]
-    side = log.side[idx]
-    x_sole = log.x_sole[idx]
-    com = np.array([biped.stance[s].points(q1)["trunk_com"] for s, q1 in zip(side, log.q1[idx], strict=True)])
+            push[k] = rows_push[window[-1]]
+    side = rows_side[idx]
+    x_sole = rows_x[idx]
+    com = np.array([biped.stance[s].points(q1)["trunk_com"] for s, q1 in zip(side, rows_q1[idx], strict=True)])
     push_point = com + np.column_stack([x_sole, np.zeros(n_frames)])
-    changes = np.flatnonzero((log.side[1:] != log.side[:-1]) | (log.x_sole[1:] != log.x_sole[:-1])) + 1
-    footprints = [(float(log.t[0]), float(log.x_sole[0]))] + [(float(log.t[i]), float(log.x_sole[i])) for i in changes]
+    changes = np.flatnonzero((rows_side[1:] != rows_side[:-1]) | (rows_x[1:] != rows_x[:-1])) + 1
+    footprints = [(float(rows_t[i]), float(rows_x[i]), str(rows_side[i])) for i in (0, *changes)]
     return Playback(fps=float(fps), speed=float(speed), t=t, q=q, side=side, x_sole=x_sole,
-                    cop=x_sole + log.cop[idx], push=push, push_point=push_point, footprints=footprints)
+                    cop=x_sole + rows_cop[idx], push=push, push_point=push_point, footprints=footprints)
 
 
 def _pose(x: float, y: float, z: float, pitch: float = 0.0) -> np.ndarray:
@@ -181,6 +195,13 @@ class BipedScene:
         return {g.name: self.robot.getViewerNodeName(g, pin.GeometryType.VISUAL)
                 for g in self.geom_model.geometryObjects}
 
+    def _foot_track(self, side: str) -> tuple[float, float]:
+        """(y [m], width [m]) of ``side``'s foot as drawn: its visual box's lateral offset and size."""
+        for g in self.geom_model.geometryObjects:
+            if g.name.startswith(f"{side}_foot") and hasattr(g.geometry, "halfSide"):
+                return float(g.placement.translation[1]), 2.0 * float(g.geometry.halfSide[1])
+        return 0.0, 0.12
+
     # -- static objects -----------------------------------------------------------
     def _add_static(self, pb: Playback, arrow_length: float) -> None:
         vis, foot = self.vis, self.biped.foot
@@ -189,15 +210,18 @@ class BipedScene:
         # A grey background: meshcat's default blue gradient has the trunk's hue.
         vis["/Background"].set_property("top_color", [0.96, 0.96, 0.96])
         vis["/Background"].set_property("bottom_color", [0.78, 0.78, 0.80])
-        x_lo = float(min(pb.q[:, 0].min(), pb.x_sole.min())) - 1.5
-        x_hi = float(max(pb.q[:, 0].max(), pb.x_sole.max())) + 1.5
+        # Long enough that its ends stay out of view (the camera sees about +-1.5 m at the robot).
+        x_lo = float(min(pb.q[:, 0].min(), pb.x_sole.min())) - 4.0
+        x_hi = float(max(pb.q[:, 0].max(), pb.x_sole.max())) + 4.0
         vis[GROUND_NODE].set_object(mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=GROUND_COLOUR))
         vis[GROUND_NODE].set_transform(_pose(0.5 * (x_lo + x_hi), 0.0, -0.01))
         centre = 0.5 * (foot.heel_x + foot.toe_x)
-        for i, (_, x) in enumerate(pb.footprints):
+        for i, (_, x, side) in enumerate(pb.footprints):
+            # Under the foot that landed there, as wide as its sole (the foot hides it while it stands).
+            y, width = self._foot_track(side)
             node = vis[f"{FOOTPRINT_NODE}/{i}"]
-            node.set_object(mg.Box([foot.length, 0.12, 0.002]), mg.MeshLambertMaterial(color=FOOTPRINT_COLOUR))
-            node.set_transform(_pose(x + centre, 0.0, 0.001))
+            node.set_object(mg.Box([foot.length, width, 0.002]), mg.MeshLambertMaterial(color=FOOTPRINT_COLOUR))
+            node.set_transform(_pose(x + centre, y, 0.001))
         # Support foot: a bar from heel to toe with a marker at each end.
         black = mg.MeshLambertMaterial(color=SUPPORT_COLOUR)
         vis[f"{SUPPORT_NODE}/bar"].set_object(mg.Box([foot.length, 0.01, 0.006]), black)
@@ -268,7 +292,7 @@ class BipedScene:
                 self._overlay_frame(frame, pb, k, camera_x[k])
         # Visibility tracks only where it changes (plus both ends), to keep the file small.
         shown = {PUSH_NODE: np.linalg.norm(pb.push, axis=1) > 0, COP_NODE: np.isfinite(pb.cop)}
-        for i, (t_on, _) in enumerate(pb.footprints):
+        for i, (t_on, _, _) in enumerate(pb.footprints):
             shown[f"{FOOTPRINT_NODE}/{i}"] = pb.t >= t_on - 1e-12
         for node, flags in shown.items():
             # A change at frame k is keyed half a frame early: boolean tracks are stepwise, and
