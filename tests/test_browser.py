@@ -1,10 +1,13 @@
 """The meshcat playback as a browser shows it: headless Chromium driven by Playwright.
 
-For the standalone HTML file and for the live server, the animation is sought to given
-frames and the world matrices of the robot's visual objects in the page's three.js scene
-are compared with Pinocchio's placements (joint placement times the visual origin from
-the geometry model) for the same frames.  A screenshot must show the links' colours where
-the camera projects the links, and elsewhere once the robot has moved.
+The runs are real ones: the protocol's 600 N push on 'both' (standalone HTML file) and a
+three-step steady walk (live server).  The animation is sought to given frames (start, the
+push, mid-run, the end) and the world matrices of the robot's visual objects in the page's
+three.js scene are compared with Pinocchio's placements (joint placement times the visual
+origin from the geometry model) for the same frames.  Screenshots must show the links'
+colours where the camera projects the links, the camera following the robot, the push arrow
+ending at the trunk's centre of mass while the push shows, the CoP marker under the stance
+foot, and footprints where earlier steps landed.
 
 The test needs /usr/bin/chromium (``.ci/run`` installs it); without it it fails, it does not skip.
 """
@@ -20,7 +23,18 @@ import pinocchio as pin
 import pytest
 from PIL import Image
 
-from planar_biped.viz import COP_NODE, PUSH_NODE, BipedScene, LocalServer, Playback, collapse_log, resample, write_html
+from planar_biped import experiments
+from planar_biped.viz import (
+    COP_NODE,
+    FOOTPRINT_NODE,
+    OVERLAY_Y,
+    PUSH_NODE,
+    BipedScene,
+    LocalServer,
+    Playback,
+    resample,
+    write_html,
+)
 
 pytestmark = pytest.mark.browser
 
@@ -29,12 +43,14 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe
                  "--disable-background-networking", "--disable-component-update", "--disable-sync",
                  "--no-first-run"]
 VIEWPORT = {"width": 800, "height": 600}
-#: Frames compared: the start, mid-collapse (during the push window's hold) and the end.
-FRAMES = (0, 12, 35)
-#: float32 keyframes in three.js: ~1e-7 relative on positions of about 1 m.
-POSE_TOL = 1e-6
-#: Hue [deg] of the URDF's link colours: trunk blue (0.2, 0.4, 0.8), left leg orange, right leg green.
+#: float32 keyframes in three.js: ~1e-7 relative on positions of about 1 m (a few metres walked).
+POSE_TOL = 2e-6
+#: Hue [deg] of the URDF's link colours: trunk blue (0.2, 0.4, 0.8), left leg orange, right leg green;
+#: and of the overlays: push arrow red, CoP marker yellow (viz.PUSH_COLOUR, viz.COP_COLOUR).
 LINK_HUES = {"trunk": 220.0, "left": 22.0, "right": 120.0}
+OVERLAY_HUES = {"push": 0.0, "cop": 56.0}
+#: The push force [N] of the standalone-HTML run (DESIGN.md's 600 N push, strategy 'both').
+PUSH_FORCE = 600.0
 
 
 @pytest.fixture(scope="module")
@@ -51,8 +67,23 @@ def browser():
 
 
 @pytest.fixture(scope="module")
-def collapse(biped):
-    return collapse_log(biped)
+def push_log():
+    result = experiments.push_run(PUSH_FORCE, strategy="both")
+    assert result.recovered, result.reason
+    return result.log
+
+
+@pytest.fixture(scope="module")
+def walk_log():
+    return experiments.steady_walk(3).log
+
+
+def _frames(pb: Playback) -> tuple[int, ...]:
+    """Frames to check: the start, the first frame showing the push (if any), halfway from there to the end, the end."""
+    last = pb.n_frames - 1
+    pushed = np.flatnonzero(np.linalg.norm(pb.push, axis=1) > 0)
+    first = [int(pushed[0])] if pushed.size else [0]
+    return tuple(sorted({0, *first, (first[0] + last) // 2, last}))
 
 
 def _open(browser, url: str):
@@ -93,22 +124,29 @@ def _pinocchio_placements(scene: BipedScene, q: np.ndarray) -> dict[str, np.ndar
     return out
 
 
-def _check_poses(page, scene: BipedScene, pb: Playback) -> float:
-    """Largest |three.js pose - Pinocchio pose| over FRAMES and links; asserts it is below POSE_TOL."""
+def _check_poses(page, scene: BipedScene, pb: Playback, frames: tuple[int, ...]) -> float:
+    """Largest |three.js pose - Pinocchio pose| over ``frames`` and links; asserts it is below POSE_TOL.
+
+    Also: the world frame sits where the camera follows it, and the push arrow, the CoP marker and
+    each footprint are shown exactly at the frames where the playback says so.
+    """
     names = scene.node_names()
     paths = [[p for p in f"meshcat/{names[n]}/<object>".split("/") if p] for n in names]
     camera_x = scene.camera_x(pb)
+    overlay_nodes = [PUSH_NODE, COP_NODE] + [f"{FOOTPRINT_NODE}/{i}" for i in range(len(pb.footprints))]
     worst = 0.0
-    for k in FRAMES:
+    for k in frames:
         _seek(page, pb, k)
         scene_M, root_M, *links = _matrices(page, [[], ["meshcat"], *paths])
         # three.js's scene is y-up (rotated -90 deg about x); "/meshcat" is the world frame, shifted
         # so the camera follows the robot (viz.BipedScene.root_transform).
         root = np.linalg.inv(scene_M) @ root_M
         assert np.abs(root - scene.root_transform(camera_x[k])).max() < POSE_TOL
-        overlays = page.evaluate("nodes => nodes.map(n => viewer.scene_tree.find(['meshcat', ...n.split('/')])"
-                                 ".object.visible)", [PUSH_NODE, COP_NODE])
-        assert overlays == [bool(np.any(pb.push[k])), bool(np.isfinite(pb.cop[k]))], f"frame {k}: overlays {overlays}"
+        shown = page.evaluate("nodes => nodes.map(n => viewer.scene_tree.find(['meshcat', ...n.split('/')])"
+                              ".object.visible)", overlay_nodes)
+        expected_shown = [bool(np.any(pb.push[k])), bool(np.isfinite(pb.cop[k]))]
+        expected_shown += [bool(pb.t[k] >= t_on - 1e-12) for t_on, _, _ in pb.footprints]
+        assert shown == expected_shown, f"frame {k}: overlays shown {shown}, expected {expected_shown}"
         expected = _pinocchio_placements(scene, pb.q[k])
         for name, M in zip(names, links, strict=True):
             in_world = np.linalg.inv(root_M) @ M
@@ -131,8 +169,8 @@ def _hues(png: bytes) -> tuple[np.ndarray, np.ndarray]:
     return hue.reshape(shape), sat.reshape(shape)
 
 
-def _mask(hue: np.ndarray, sat: np.ndarray, link: str) -> np.ndarray:
-    diff = np.abs((hue - LINK_HUES[link] + 180.0) % 360.0 - 180.0)
+def _mask(hue: np.ndarray, sat: np.ndarray, colour: str) -> np.ndarray:
+    diff = np.abs((hue - {**LINK_HUES, **OVERLAY_HUES}[colour] + 180.0) % 360.0 - 180.0)
     return (sat > 0.35) & (diff < 15.0)
 
 
@@ -146,46 +184,87 @@ def _project(page, scene: BipedScene, pb: Playback, k: int, point: np.ndarray) -
     return np.array([(ndc[0] + 1) / 2 * VIEWPORT["width"], (1 - ndc[1]) / 2 * VIEWPORT["height"]])
 
 
-def _check_drawn(page, scene: BipedScene, pb: Playback) -> dict[str, int]:
-    """The robot's colours are on screen where the links project, and they move with the robot."""
-    first, last = FRAMES[0], FRAMES[-1]
-    counts, centres = {}, {}
-    for k in (first, last):
+def _window(mask: np.ndarray, pixel: np.ndarray, half: int = 2) -> np.ndarray:
+    col, row = np.round(pixel).astype(int)
+    return mask[row - half:row + half + 1, col - half:col + half + 1]
+
+
+def _check_drawn(page, scene: BipedScene, pb: Playback, frames: tuple[int, ...]) -> dict[str, int]:
+    """What the screenshots show at ``frames``: the robot where its links project, the camera on
+    the robot, the push arrow at the trunk's COM while it shows, the CoP marker under the stance
+    foot, and earlier footprints on the ground behind the robot."""
+    foot = scene.biped.foot
+    counts: dict[str, int] = {}
+    trunk_pixels = {}
+    for k in frames:
         _seek(page, pb, k)
-        hue, sat = _hues(page.screenshot())
+        png = page.screenshot()
+        hue, sat = _hues(png)
         trunk = _mask(hue, sat, "trunk")
         for link in LINK_HUES:
             counts[f"{link}@{k}"] = int(_mask(hue, sat, link).sum())
             assert counts[f"{link}@{k}"] > 300, f"frame {k}: only {counts[f'{link}@{k}']} pixels of the {link} colour"
         centre = _pinocchio_placements(scene, pb.q[k])["trunk_0"][:3, 3]
-        col, row = np.round(_project(page, scene, pb, k, centre)).astype(int)
-        assert trunk[row - 2:row + 3, col - 2:col + 3].all(), f"frame {k}: trunk not drawn at its projection"
-        centres[k] = (col, row)
+        pixel = _project(page, scene, pb, k, centre)
+        assert _window(trunk, pixel).all(), f"frame {k}: trunk not drawn at its projection {pixel}"
         rows, cols = np.nonzero(trunk)
         # The trunk's blue blob is centred on the projected trunk centre (a box seen from the side).
-        assert np.hypot(cols.mean() - col, rows.mean() - row) < 15.0
-    # Where the trunk was at the start there is no trunk once the robot has collapsed.
-    col, row = centres[first]
-    assert np.hypot(*np.subtract(centres[first], centres[last])) > 50.0
-    assert not trunk[row - 2:row + 3, col - 2:col + 3].any(), "the trunk is still drawn where it started"
+        assert np.hypot(cols.mean() - pixel[0], rows.mean() - pixel[1]) < 15.0
+        # The camera follows: the trunk stays in the middle third of the picture however far it walked.
+        assert abs(pixel[0] - VIEWPORT["width"] / 2) < VIEWPORT["width"] / 6, f"frame {k}: trunk at {pixel}"
+        trunk_pixels[k] = pixel
+        # The push arrow ends at the trunk's COM: red along its shaft, 0.1 m behind the tip.
+        red = _mask(hue, sat, "push")
+        counts[f"push@{k}"] = int(red.sum())
+        if np.any(pb.push[k]):
+            direction = np.array([pb.push[k, 0], 0.0, pb.push[k, 1]]) / np.linalg.norm(pb.push[k])
+            tip = np.array([pb.push_point[k, 0], OVERLAY_Y, pb.push_point[k, 1]])
+            assert _window(red, _project(page, scene, pb, k, tip - 0.1 * direction), 1).mean() > 0.5, \
+                f"frame {k}: no push arrow behind its tip"
+            assert counts[f"push@{k}"] > 300
+        else:
+            assert counts[f"push@{k}"] < 20, f"frame {k}: red pixels without a push"
+        # The CoP marker: inside the stance foot, and drawn there.
+        if np.isfinite(pb.cop[k]):
+            assert pb.x_sole[k] + foot.heel_x - 1e-9 <= pb.cop[k] <= pb.x_sole[k] + foot.toe_x + 1e-9
+            marker = _project(page, scene, pb, k, np.array([pb.cop[k], OVERLAY_Y, 0.018]))
+            assert _window(_mask(hue, sat, "cop"), marker, 1).mean() > 0.5, f"frame {k}: no CoP marker at {marker}"
+        # A footprint two steps back is on screen: dark grey at the middle of its top face.
+        landed = [(x, side) for t_on, x, side in pb.footprints if t_on <= pb.t[k] + 1e-12]
+        if len(landed) >= 3:
+            x, side = landed[-3]
+            y, _ = scene._foot_track(side)
+            centre_x = x + 0.5 * (foot.heel_x + foot.toe_x)
+            rgb = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+            mark = _window(rgb.max(axis=2), _project(page, scene, pb, k, np.array([centre_x, y, 0.002])), 0)
+            assert mark.size and mark.max() < 120, f"frame {k}: no footprint at x = {x:.3f} m ({mark})"
+            counts[f"footprint@{k}"] = int(mark.max())
     return counts
 
 
-def test_standalone_html(browser, biped, collapse, tmp_path: Path):
-    html = tmp_path / "collapse.html"
-    pb = write_html(biped, collapse, html)
-    assert pb.n_frames > max(FRAMES)
+def _check_walked(pb: Playback, frames: tuple[int, ...]) -> None:
+    """The run itself walks: several steps on alternating feet, the robot carried well forward."""
+    sides = [side for _, _, side in pb.footprints]
+    assert len(sides) >= 4 and all(a != b for a, b in zip(sides, sides[1:], strict=False)), sides
+    assert np.all(np.diff([x for _, x, _ in pb.footprints]) > 0.3)
+    assert pb.q[frames[-1], 0] - pb.q[frames[0], 0] > 1.0
+
+
+def test_standalone_html(browser, biped, push_log, tmp_path: Path):
+    html = tmp_path / "push.html"
+    pb = write_html(biped, push_log, html)
+    frames = _frames(pb)
+    assert len(frames) == 4, frames
+    _check_walked(pb, frames)
     page, requests = _open(browser, html.as_uri())
     # Standalone: every request is the file itself or an inlined data: URI.
     assert all(u.startswith(("file:", "data:")) for u in requests), requests
     with LocalServer() as server:  # the scene object only (its server is not what the page shows)
         scene = BipedScene(biped, server.visualizer)
-    worst = _check_poses(page, scene, pb)
-    counts = _check_drawn(page, scene, pb)
-    print(f"standalone HTML: max pose error {worst:.2e}; link pixels {counts}")
+    worst = _check_poses(page, scene, pb, frames)
+    counts = _check_drawn(page, scene, pb, frames)
+    print(f"standalone HTML, {PUSH_FORCE:.0f} N push, frames {frames}: max pose error {worst:.2e}; pixels {counts}")
     page.close()
-
-
 def _listeners(port: int) -> list[str]:
     """Local addresses (hex, as in /proc/net/tcp[6]) of the sockets listening on ``port``."""
     found = []
@@ -200,8 +279,10 @@ def _listeners(port: int) -> list[str]:
     return found
 
 
-def test_live_server(browser, biped, collapse):
-    pb = resample(biped, collapse)
+def test_live_server(browser, biped, walk_log):
+    pb = resample(biped, walk_log)
+    frames = _frames(pb)
+    _check_walked(pb, frames)
     with LocalServer() as server:
         for url in (server.web_url, server.zmq_url):
             port = int(url.rsplit(":", 1)[1].split("/")[0])
@@ -211,9 +292,9 @@ def test_live_server(browser, biped, collapse):
         scene = BipedScene(biped, server.visualizer)
         scene.load(pb, play=False)
         page, _ = _open(browser, server.web_url)
-        worst = _check_poses(page, scene, pb)
-        _check_drawn(page, scene, pb)
-        print(f"live server: max pose error {worst:.2e}")
+        worst = _check_poses(page, scene, pb, frames)
+        _check_drawn(page, scene, pb, frames)
+        print(f"live server, 3-step walk, frames {frames}: max pose error {worst:.2e}")
         page.close()
         process = server.process
     assert process.poll() is not None, "the meshcat server outlived LocalServer.close()"
