@@ -49,7 +49,7 @@ ROOT_NODE = "/meshcat"
 
 #: The overlays sit in front of the robot (seen from -y) so the legs never hide them [m].
 OVERLAY_Y = -0.14
-#: The camera looks at (trunk x, 0, CAMERA_HEIGHT) from CAMERA_DISTANCE along -y [m].
+#: By default the camera looks at (trunk x, 0, CAMERA_HEIGHT) from CAMERA_DISTANCE along -y [m].
 #: meshcat 0.3.2's orbit controls always aim at the three.js origin and it has no command to
 #: move that target, so the camera stays put and the scene's root node "/meshcat" (the
 #: world frame of everything drawn) is shifted by -(trunk x, 0, CAMERA_HEIGHT) instead.
@@ -179,12 +179,21 @@ class BipedScene:
         biped: the robot (its URDF gives the visual geometry).
         vis: a connected ``meshcat.Visualizer`` (e.g. ``LocalServer().visualizer``).
         follow: move the camera along with the robot (else it stays at the start).
+        camera_distance: from the camera to the plane of the robot [m], > 0 (smaller: robot larger).
+        camera_height: height of the point the camera aims at [m].
     """
 
-    def __init__(self, biped: Biped, vis: meshcat.Visualizer, follow: bool = True):
+    def __init__(self, biped: Biped, vis: meshcat.Visualizer, follow: bool = True,
+                 camera_distance: float = CAMERA_DISTANCE, camera_height: float = CAMERA_HEIGHT):
+        if not (np.isfinite(camera_distance) and camera_distance > 0):
+            raise ParameterError(f"camera_distance must be a positive number of metres, got {camera_distance}")
+        if not np.isfinite(camera_height):
+            raise ParameterError(f"camera_height must be a finite number of metres, got {camera_height}")
+        self.camera_height = float(camera_height)
         self.biped = biped
         self.vis = vis
         self.follow = follow
+        self.camera_distance = float(camera_distance)
         self.geom_model = pin.buildGeomFromUrdf(biped.full, str(biped.urdf_path), pin.GeometryType.VISUAL)
         self.robot = MeshcatVisualizer(biped.full, None, self.geom_model)
         self.robot.initViewer(viewer=vis, open=False, loadModel=False)
@@ -243,10 +252,9 @@ class BipedScene:
         tip.set_transform(tf.translation_matrix([-0.5 * head, 0, 0]) @ tf.rotation_matrix(-np.pi / 2, [0, 0, 1]))
 
     # -- per-frame poses ----------------------------------------------------------
-    @staticmethod
-    def root_transform(camera_x: float) -> np.ndarray:
+    def root_transform(self, camera_x: float) -> np.ndarray:
         """Pose of the world frame ("/meshcat") in the viewer when the camera aims at x = camera_x [m]."""
-        return tf.translation_matrix([-camera_x, 0.0, -CAMERA_HEIGHT])
+        return tf.translation_matrix([-camera_x, 0.0, -self.camera_height])
 
     def camera_x(self, pb: Playback) -> np.ndarray:
         """The world x [m] the camera aims at in each frame."""
@@ -280,9 +288,9 @@ class BipedScene:
         """
         peak = float(np.max(np.linalg.norm(pb.push, axis=1)))
         self._add_static(pb, float(np.clip(peak * arrow_scale, 0.15, 0.8)))
-        # The camera sits CAMERA_DISTANCE in front of its target, looking along +y (the
+        # The camera sits camera_distance in front of its target, looking along +y (the
         # "rotated" node is three.js's y-up frame: its +z is the world's -y).
-        self.vis[f"{CAMERA_NODE}/rotated/<object>"].set_property("position", [0.0, 0.0, CAMERA_DISTANCE])
+        self.vis[f"{CAMERA_NODE}/rotated/<object>"].set_property("position", [0.0, 0.0, self.camera_distance])
         camera_x = self.camera_x(pb)
         self.show_frame(pb, 0, camera_x[0])
         anim = Animation(default_framerate=pb.fps)
