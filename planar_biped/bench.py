@@ -8,6 +8,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 
 from .control import AccelerationQP, AdaptiveController
 from .experiments import initial_state, push_run
@@ -37,16 +38,33 @@ def _walk_states(biped, family, n: int = 50):
     return out
 
 
-def time_model(biped, family, repeat: int = 30, number: int = 2000) -> list[float]:
-    """Microseconds per ``StanceModel.reduced_dynamics`` (crba + rnea: (7)-(8) as affine maps)."""
+def time_model(biped, family, repeat: int = 30, number: int = 2000) -> tuple[list[float], list[float]]:
+    """Microseconds per reduced-dynamics evaluation at states along the preferred gait.
+
+    Returns:
+        (the tick's path: ``crba`` + ``rnea`` on the stance model, which give (7)-(8) as
+        affine maps of q1_ddot; the convenience API ``StanceModel.reduced_dynamics``,
+        which also symmetrises and splits the matrices).
+    """
     stance = biped.stance["left"]
+    model, data = stance.floating, stance.data
+    configurations = []
+    for q, dq in _walk_states(biped, family):
+        stance._set(q, dq)
+        configurations.append((stance._q.copy(), stance._v.copy()))
+    zero = np.zeros(model.nv)
+    rooted = itertools.cycle(configurations)
     states = itertools.cycle(_walk_states(biped, family))
 
-    def call():
-        q, dq = next(states)
-        stance.reduced_dynamics(q, dq)
+    def tick_path():
+        q, v = next(rooted)
+        pin.crba(model, data, q)
+        pin.rnea(model, data, q, v, zero)
 
-    return _micro(call, repeat, number)
+    def api():
+        stance.reduced_dynamics(*next(states))
+
+    return _micro(tick_path, repeat, number), _micro(api, repeat, number)
 
 
 def record_push_qps(biped, family, force: float = 600.0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -125,7 +143,7 @@ def compare_qp_solvers(qps) -> dict[str, dict]:
 
         run("daqp", solve_daqp)
     run("exact", lambda x_ref, C, d: exact_qp(x_ref, C, d))
-    rows["infeasible"] = {"n": len(qps) - len(keep)}
+    rows["exact"]["infeasible_skipped"] = len(qps) - len(keep)
     return rows
 
 

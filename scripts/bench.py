@@ -44,15 +44,21 @@ def main(argv: list[str] | None = None) -> int:
     biped, family = load_setup()
     out: dict = {"machine": machine_description()}
 
-    print("reduced dynamics ...", flush=True)
-    out["model_us"] = _stats(time_model(biped, family, args.repeat))
-    print(f"  {out['model_us']['median']:.2f} us")
+    tick_path, api = time_model(biped, family, args.repeat)
+    out["model_us"] = _stats(tick_path)
+    out["model_api_us"] = _stats(api)
+    print(f"reduced dynamics (7)-(8): {out['model_us']['median']:.2f} us (crba + rnea, as in the tick); "
+          f"StanceModel.reduced_dynamics(): {out['model_api_us']['median']:.2f} us")
     qps = record_push_qps(biped, family)
     out["qp_us"] = _stats(time_qp(qps, args.repeat))
     print(f"QP update + solve (ProxSuite, warm start): {out['qp_us']['median']:.2f} us")
     out["qp_solvers"] = compare_qp_solvers(qps)
     for name, row in out["qp_solvers"].items():
-        print(f"  {name:<10} {row['median_us']:8.2f} us  max |x - exact| = {row['max_error']:.2e}")
+        if "skipped" in row:
+            print(f"  {name:<10} skipped: {row['skipped']}")
+        else:
+            print(f"  {name:<10} {row['median_us']:8.2f} us  max |x - exact| = {row['max_error']:.2e}  "
+                  f"({row['n']} recorded QPs)")
     out["tick_us"] = _stats(time_controller_tick(biped, family, args.repeat))
     print(f"controller tick: {out['tick_us']['median']:.2f} us")
 
