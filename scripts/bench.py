@@ -88,12 +88,14 @@ def main(argv: list[str] | None = None) -> int:
         out["sweep_deterministic"] = same
         print(f"four-strategy sweep: {out['sweep_seconds']['workers_1']:.1f} s (1 worker), "
               f"{out['sweep_seconds']['workers_2']:.1f} s (2 workers), same results: {same}")
-        from planar_biped.family import build_family
+        from planar_biped.family import optimize_family
 
         start = time.perf_counter()
-        build_family(biped)
+        regenerated = optimize_family(biped)
         out["gaits_seconds"] = time.perf_counter() - start
-        print(f"regenerating the nine gaits and the family: {out['gaits_seconds']:.1f} s")
+        out["gaits_p1_star_change"] = abs(regenerated.p1_star - family.p1_star)
+        print(f"regenerating the nine gaits and the family: {out['gaits_seconds']:.1f} s "
+              f"(p1* moved by {out['gaits_p1_star_change']:.1e} m)")
     out["python"] = platform.python_version()
     out["cpus"] = os.cpu_count()
     if args.json:
