@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numbers
 from collections.abc import Callable, Iterable
-from concurrent.futures import Executor
+from concurrent.futures import FIRST_COMPLETED, Executor, wait
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from pathlib import Path
@@ -385,26 +385,48 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str = "forward
     _check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none")
     spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(urdf), str(family_path))
     searches = {s: _search(config, max(1, workers), lookahead) for s in strategies}
-    pending = {s: next(gen) for s, gen in searches.items()}
     done: dict[str, MaxPush] = {}
     finished = 0
-    while pending:
-        jobs = {s: [replace(spec, force=f, strategy=s) for f in forces] for s, forces in pending.items()}
-        if executor is None:
-            answers = {s: [run_trial(j) for j in js] for s, js in jobs.items()}
-        else:
-            futures = {s: [executor.submit(run_trial, j) for j in js] for s, js in jobs.items()}
-            answers = {s: [f.result() for f in fs] for s, fs in futures.items()}
-        pending = {}
-        for s, results in answers.items():
-            finished += len(results)
-            if progress is not None:
-                progress(finished)
-            try:
-                pending[s] = searches[s].send(results)
-            except StopIteration as stop:
-                best, failed, reason, non_monotone, trials = stop.value
-                done[s] = MaxPush(s, best, best * duration, failed, reason, non_monotone, trials)
+
+    def advance(s: str, results: list[Trial] | None) -> list[TrialSpec] | None:
+        """Feed a strategy's search its verdicts; the next forces to try, or None when it is done."""
+        try:
+            forces = next(searches[s]) if results is None else searches[s].send(results)
+        except StopIteration as stop:
+            best, failed, reason, non_monotone, trials = stop.value
+            done[s] = MaxPush(s, best, best * duration, failed, reason, non_monotone, trials)
+            return None
+        return [replace(spec, force=f, strategy=s) for f in forces]
+
+    def report(n: int) -> None:
+        nonlocal finished
+        finished += n
+        if progress is not None:
+            progress(finished)
+
+    if executor is None:
+        for s in strategies:
+            jobs = advance(s, None)
+            while jobs is not None:
+                results = [run_trial(j) for j in jobs]
+                report(len(results))
+                jobs = advance(s, results)
+        return {s: done[s] for s in strategies}
+    # Each strategy's next batch is submitted as soon as its previous one is back, so the
+    # executor stays busy while the searches take different numbers of rounds.
+    batches = {}
+    for s in strategies:
+        jobs = advance(s, None)
+        if jobs is not None:
+            batches[s] = [executor.submit(run_trial, j) for j in jobs]
+    while batches:
+        wait([f for fs in batches.values() for f in fs], return_when=FIRST_COMPLETED)
+        for s in [s for s, fs in batches.items() if all(f.done() for f in fs)]:
+            results = [f.result() for f in batches.pop(s)]
+            report(len(results))
+            jobs = advance(s, results)
+            if jobs is not None:
+                batches[s] = [executor.submit(run_trial, j) for j in jobs]
     return {s: done[s] for s in strategies}
 
 

@@ -5,7 +5,16 @@ Every timing is the median (and the 10-90 % spread) over repeated measurements; 
 holds them all.  Speed is measured here, never in the tests.
 """
 
+# ruff: noqa: E402  (the thread settings below must come before numpy is imported)
 from __future__ import annotations
+
+import os
+
+# Every matrix of the control loop is tiny: BLAS threads only make the worker processes of
+# the sweep fight over the two cores.
+# Set before numpy is imported; an explicit setting in the environment wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import argparse
 import json

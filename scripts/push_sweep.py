@@ -5,7 +5,16 @@ Scans the push force upward on a 25 N grid to the first failure, then bisects to
 for each strategy, and prints the result beside the paper's 55 / 235 / 450 / 750 N.
 """
 
+# ruff: noqa: E402  (the thread settings below must come before numpy is imported)
 from __future__ import annotations
+
+import os
+
+# Every matrix of the control loop is tiny: BLAS threads only make the worker processes of
+# the sweep fight over the two cores.
+# Set before numpy is imported; an explicit setting in the environment wins.
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 import argparse
 import json
