@@ -13,7 +13,7 @@ import pytest
 
 from planar_biped.casadi_dynamics import PlanarTree, StanceFunctions
 from planar_biped.config import DEFAULT
-from planar_biped.errors import ParameterError, RobotModelError
+from planar_biped.errors import OptimisationError, ParameterError, RobotModelError
 from planar_biped.family import load_family
 from planar_biped.gaits import optimize_fixed
 from planar_biped.impact import impact
@@ -166,3 +166,10 @@ def test_optimize_fixed_rejects_bad_input(biped):
         optimize_fixed(biped, 0.4, -0.1)
     with pytest.raises(ParameterError, match="step length"):
         optimize_fixed(biped, float("nan"), 0.4)
+
+
+@pytest.mark.slow
+def test_an_infeasible_gait_is_an_error_not_a_result(biped):
+    # Legs are 0.85 m long: a 1.8 m step in T* cannot land flat with every constraint met.
+    with pytest.raises(OptimisationError, match=r"(?i)ipopt|start|violat"):
+        optimize_fixed(biped, 1.8, 0.4223)
