@@ -57,6 +57,8 @@ def main(argv: list[str] | None = None) -> int:
                   "gaits": [dict(g.summary(), family_fit_error=float(e), family_fit_velocity_error=float(v))
                             for g, e, v in zip(family.gaits, family.fit_errors, family.fit_velocity_errors,
                                                strict=True)],
+                  # Worst interpolation error of the family at the nine gaits [rad] (0 at p1* by design).
+                  "family_fit_error": float(max(family.fit_errors)),
                   "paper": {"step_length": 0.462, "duration": 0.462},
                   "total_seconds": total, "family_file": str(path)}
         args.json.parent.mkdir(parents=True, exist_ok=True)
