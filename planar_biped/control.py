@@ -190,14 +190,12 @@ class AdaptiveController:
             raise ParameterError(f"p1_domain {config.p1_domain} must lie inside the family's [{f_lo}, {f_hi}] m")
         self.kp = config.omega_n**2
         self.kd = 2.0 * config.omega_n
-        # (15) acts on [u; lambda]; rnea on the stance model returns [lambda; u'] with u = S u'.
-        # Permute and sign the columns once so that the rows act on rnea's output directly.
-        G, g = biped.constraint_rows(config.cop_margin)
-        self._G, self._g = _rnea_order(G), g
+        # (15), acting directly on what rnea returns: [lambda; u'] with u = S u'.
+        self._G, self._g = biped.constraint_rows_rnea(config.cop_margin)
         self.free = _FREE[self.strategy]
         # Extra rows beyond (15): p1's domain (2, when p1 is free), the smallest pace (1, when p2 is).
         self._n_extra = 2 * (0 in self.free) + (1 in self.free)
-        n_rows = G.shape[0] + self._n_extra
+        n_rows = self._G.shape[0] + self._n_extra
         self.qp = AccelerationQP(len(self.free), n_rows) if self.free else None
         self._C = np.zeros((n_rows, len(self.free)))
         self._d = np.zeros(n_rows)
@@ -360,8 +358,3 @@ def _frozen(a: float, b: float) -> np.ndarray:
     out = np.array((a, b))
     out.flags.writeable = False
     return out
-
-
-def _rnea_order(G: np.ndarray) -> np.ndarray:
-    """Columns of G for [u (5); lambda (3)] rearranged for [lambda (3); u' (5)], u = S u'."""
-    return np.hstack([G[:, NQ1:], G[:, :NQ1] * _STANCE_SIGN])

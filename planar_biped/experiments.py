@@ -229,10 +229,8 @@ class _PushMonitor:
 
     def __init__(self, biped: Biped, p1_star: float, proto, push_end: float):
         self.p1_star, self.proto, self.push_end = p1_star, proto, push_end
-        G, g = biped.constraint_rows(0.0)
         # (11) without margin, acting on the controller's commanded [lambda; u'].
-        self._G = np.hstack([G[:, 5:], G[:, :5] * _STANCE_SIGN])
-        self._g = g
+        self._G, self._g = biped.constraint_rows_rnea(0.0)
         self.reason: str | None = None
         self.steps_after = 0
         self.streak = 0

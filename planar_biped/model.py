@@ -437,6 +437,15 @@ class Biped:
         G[14, 6:8] = (-toe, -1.0)  # -m_y - toe f_n <= 0  <=>  cop <= toe
         return G, g
 
+    def constraint_rows_rnea(self, cop_margin: float) -> tuple[np.ndarray, np.ndarray]:
+        """``constraint_rows`` acting on the stance model's ``rnea`` output [lambda; u'] (u = S u').
+
+        The tick and the simulator get torques and wrench from one ``rnea`` in that order and
+        sign; permuting the columns once spares them the conversion every tick.
+        """
+        G, g = self.constraint_rows(cop_margin)
+        return np.hstack([G[:, NQ1:], G[:, :NQ1] * _STANCE_SIGN]), g
+
     def cop(self, wrench: np.ndarray) -> float:
         """Centre of pressure [m] relative to the sole frame, from lambda = (f_t, f_n, m_y)."""
         return float(-wrench[2] / wrench[1]) if wrench[1] > 0 else float("nan")

@@ -196,7 +196,7 @@ class Simulator:
         self.controller = controller
         self.pushes = tuple(pushes)
         self.config = config
-        self._G, self._g = biped.constraint_rows(0.0)
+        self._G_rnea, self._g = biped.constraint_rows_rnea(0.0)
 
     # -- integration in stance-model coordinates ---------------------------------
     def _push_at(self, t: float) -> np.ndarray | None:
@@ -301,7 +301,7 @@ class Simulator:
         n_touchdowns = 0
         in_violation = fallen = False
         t, k = 0.0, 0
-        G, g = _rnea_rows(self._G), self._g + 1e-9
+        G, g = self._G_rnea, self._g + 1e-9
         sign = _STANCE_SIGN
         torque = self.controller.torque
         while k < n_ticks:
@@ -414,8 +414,3 @@ class _LogBuilder:
                       violation=a["violation"].astype(bool), events=self.events,
                       controller={key: np.asarray([row[i] for row in self.infos])
                                   for i, key in enumerate(self.keys)}, final=final)
-
-
-def _rnea_rows(G: np.ndarray) -> np.ndarray:
-    """Rows G acting on [u; lambda] rearranged to act on rnea's [lambda; u'] with u = S u'."""
-    return np.hstack([G[:, NQ1:], G[:, :NQ1] * _STANCE_SIGN])

@@ -81,3 +81,12 @@ def test_rk4_kernels_integrate_a_harmonic_oscillator():
         q, v = kernels.rk4_combine(q, v, v2, v3, v4, k1, -q2, -q3, -q4, h)
     assert abs(q[0] - np.cos(1.0)) < 1e-9
     assert abs(v[0] + np.sin(1.0)) < 1e-9
+
+
+def test_constraint_rows_on_rnea_output_are_the_same_rows(biped, rng):
+    G, g = biped.constraint_rows(0.01)
+    G_rnea, g_rnea = biped.constraint_rows_rnea(0.01)
+    u, wrench = rng.normal(0, 50, 5), rng.normal(0, 100, 3)
+    rnea_output = np.concatenate([wrench, _STANCE_SIGN * u])  # [lambda; u'] with u = S u'
+    np.testing.assert_allclose(G_rnea @ rnea_output, G @ np.concatenate([u, wrench]), rtol=1e-14)
+    np.testing.assert_array_equal(g_rnea, g)
