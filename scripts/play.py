@@ -13,6 +13,7 @@ The live viewer (``--open``) listens on 127.0.0.1 only; Ctrl-C stops it.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import signal
 import sys
@@ -88,20 +89,31 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--fps", type=_number("float", 0.0, False), default=60.0, metavar="HZ",
                         help="frame rate of the animation [frames per wall-clock s], > 0")
     parser.add_argument("--html", metavar="PATH", help="write a standalone HTML animation (about 1 MB) to PATH")
+    parser.add_argument("--json", metavar="PATH",
+                        help="write a summary of the run (duration, touchdowns, events, frames) as JSON")
     parser.add_argument("--open", action="store_true",
                         help="serve a live viewer on 127.0.0.1 (a free port from 7000 up), print its URL, "
                              "serve until Ctrl-C")
     args = parser.parse_args(argv)
-    if not (args.html or args.open):
-        parser.error("nothing to do: give --html PATH and/or --open")
+    if not (args.html or args.open or args.json):
+        parser.error("nothing to do: give --html PATH, --open and/or --json PATH")
     if args.html and not Path(args.html).resolve().parent.is_dir():
         parser.error(f"--html: directory {Path(args.html).resolve().parent} does not exist")
     try:
         biped = Biped()
         log = _make_log(args, biped)
+        pb = None
         if args.html:
             pb = write_html(biped, log, args.html, fps=args.fps, speed=args.speed)
             print(f"wrote {args.html}: {pb.n_frames} frames, {pb.t[-1] - pb.t[0]:.2f} s simulated")
+        if args.json:
+            fell = log.fell()
+            summary = {"run": args.run, "strategy": args.strategy, "simulated_seconds": float(log.t[-1]),
+                       "touchdowns": [{"t": e.t, "step_m": float(e.info["step"])} for e in log.touchdowns()],
+                       "events": sorted({e.kind for e in log.events}),
+                       "fell": None if fell is None else f"{fell.kind} at t={fell.t:.3f} s",
+                       "frames": None if pb is None else pb.n_frames, "html": args.html}
+            Path(args.json).write_text(json.dumps(summary, indent=2))
         if args.open:
             # Ctrl-C stops the viewer even if SIGINT came ignored (e.g. started with `&` from a script).
             signal.signal(signal.SIGINT, signal.default_int_handler)
