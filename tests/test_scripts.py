@@ -49,4 +49,5 @@ def test_play_writes_a_json_summary(tmp_path):
     assert summary["fell"] is None
     # Two steps of the preferred gait: each p1* long (the family's, not a typed number).
     _, family = load_setup()
-    assert all(abs(td["step_m"] - family.p1_star) < 1e-6 for td in summary["touchdowns"])
+    # (to a few µm: the 1 kHz tracking error of ~3e-6 rad moves the landing foot by that much).
+    assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
