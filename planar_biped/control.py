@@ -8,7 +8,7 @@ Each tick the controller
 3. writes the torques (13) and the contact wrench they command, through the reduced
    model (7)-(8), as affine maps of p_ddot, so that (15) is ``C p_ddot <= d``;
 4. picks p_ddot closest to the regulation (16) subject to (15) with ProxSuite (17);
-5. returns u = M'_1 v + N'_1 q1d + G'_1.
+5. returns u = M'_1 v + N'_1 q1_dot + G'_1.
 
 The QP is built once per controller and updated and warm-started every tick
 (``AccelerationQP``).  When it is infeasible the controller takes the least-violating
@@ -16,8 +16,9 @@ p_ddot of a slack QP (also built once), flags the tick and carries on.
 
 Holding torques for a tick (zero-order hold) lags a continuous computed-torque law by
 half a tick.  With ``ControlConfig.zoh_midpoint`` the law is evaluated at the middle of
-the hold interval, on the state predicted from the last commanded acceleration; this
-removes the first-order error (tracking error ~1e-4 rad -> ~1e-6 rad at 1 kHz).
+the hold interval, on the state that the law's own acceleration leads to (solved in closed
+form, ``kernels.tracking_terms``); this removes the first-order error (steady walking at
+1 kHz: tracking error 2e-4 rad -> 3e-6 rad; the rest scales as dt^2).
 """
 
 from __future__ import annotations
