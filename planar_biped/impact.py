@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .model import NQ1, StanceModel, check_vector, relabel_positions
+from .model import NQ1, StanceModel, check_vector, relabel_positions, symmetrise
 
 # Absolute pitch of [stance shank, stance thigh, trunk, swing thigh, swing shank] from the
 # stance model's coordinates [base pitch, q'_1..q'_5] (signs already flipped on the stance leg).
@@ -90,8 +90,7 @@ def impact_solve(stance: StanceModel, q1: np.ndarray,
     q = stance._q
     v_minus = stance._v.copy()
     v_minus[:3] = 0.0  # the stance foot was still
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = symmetrise(pin.crba(model, data, q))
     pin.computeJointJacobians(model, data, q)
     pin.updateFramePlacement(model, data, stance._swing_ankle)
     J = pin.getFrameJacobian(model, data, stance._swing_ankle, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]

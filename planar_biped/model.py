@@ -63,6 +63,11 @@ def check_vector(name: str, value, size: int) -> np.ndarray:
     return arr
 
 
+def symmetrise(M: np.ndarray) -> np.ndarray:
+    """The full mass matrix from ``pin.crba``'s output, whose upper triangle only is filled."""
+    return np.triu(M) + np.triu(M, 1).T
+
+
 def swing_ankle_angle(q1: np.ndarray) -> float:
     """Swing ankle angle [rad] that keeps the swing foot flat (the stance foot being flat)."""
     return float(SWING_ANKLE_ROW @ q1)
@@ -199,8 +204,7 @@ class StanceModel:
     def reduced_dynamics(self, q1: np.ndarray, dq1: np.ndarray) -> ReducedDynamics:
         """The affine maps u(q1dd) and lambda(q1dd) of (7)-(8) at (q1, dq1)."""
         self._set(q1, dq1)
-        M = pin.crba(self.floating, self.data, self._q)
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle only
+        M = symmetrise(pin.crba(self.floating, self.data, self._q))
         h = pin.rnea(self.floating, self.data, self._q, self._v, self._a)
         s = _STANCE_SIGN
         return ReducedDynamics(M1=s[:, None] * M[3:, 3:] * s, h1=s * h[3:],
@@ -236,15 +240,17 @@ class StanceModel:
     def push_jacobian(self, q1: np.ndarray) -> np.ndarray:
         """2x5 Jacobian of the trunk COM's (x, z) w.r.t. q1 [m/rad]."""
         self._set(q1)
-        J = pin.computeFrameJacobian(self.floating, self.data, self._q, self._trunk_com,
-                                     pin.LOCAL_WORLD_ALIGNED)
-        return J[[0, 2], 3:] * _STANCE_SIGN
+        return self._trunk_com_jacobian()[:, 3:] * _STANCE_SIGN
 
     def push_jacobian_floating(self, push: np.ndarray) -> np.ndarray:
         # Generalised force of a push on the floating stance model (the state must be set).
+        return self._trunk_com_jacobian().T @ push
+
+    def _trunk_com_jacobian(self) -> np.ndarray:
+        """(x, z) rows of the trunk COM's Jacobian at the configuration in ``self._q`` (2x8)."""
         J = pin.computeFrameJacobian(self.floating, self.data, self._q, self._trunk_com,
                                      pin.LOCAL_WORLD_ALIGNED)
-        return J[[0, 2], :].T @ push
+        return J[[0, 2], :]
 
     # -- kinematics ---------------------------------------------------------------
     def swing_foot(self, q1: np.ndarray, dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -296,8 +302,7 @@ class StanceModel:
     def mass_matrix(self, q1: np.ndarray) -> np.ndarray:
         """M'_1(q1) [kg m^2] in the URDF sign convention."""
         s = _STANCE_SIGN
-        M = pin.crba(self.fixed, self.fixed_data, s * q1)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = symmetrise(pin.crba(self.fixed, self.fixed_data, s * q1))
         return s[:, None] * M * s
 
 

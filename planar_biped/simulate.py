@@ -218,10 +218,8 @@ class Simulator:
     def _accel(stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                push: np.ndarray | None) -> np.ndarray:
         if push is not None:
-            J = pin.computeFrameJacobian(stance.floating, stance.data,
-                                         np.concatenate([np.zeros(3), q]), stance._trunk_com,
-                                         pin.LOCAL_WORLD_ALIGNED)
-            tau = tau + J[[0, 2], 3:].T @ push
+            stance._q[3:] = q
+            tau = tau + stance._trunk_com_jacobian()[:, 3:].T @ push
         return pin.aba(stance.fixed, stance.fixed_data, q, v, tau)
 
     def _rk4(self, stance, q, v, tau, t0, t1, first=None):
