@@ -10,6 +10,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from .config import DEFAULT, Config
 from .control import AccelerationQP, AdaptiveController
 from .experiments import initial_state, push_run
 
@@ -27,9 +28,8 @@ def _micro(fn: Callable, repeat: int, number: int) -> list[float]:
     return [time_calls(fn, number)[1] * 1e6 for _ in range(repeat)]
 
 
-def _walk_states(biped, family, n: int = 50):
+def _walk_states(family, n: int = 50):
     """States along the preferred gait, for realistic micro-benchmarks."""
-    q, dq = family.initial_state()
     times = np.linspace(0.0, family.T_star, n)
     out = []
     for t in times:
@@ -49,12 +49,12 @@ def time_model(biped, family, repeat: int = 30, number: int = 2000) -> tuple[lis
     stance = biped.stance["left"]
     model, data = stance.floating, stance.data
     configurations = []
-    for q, dq in _walk_states(biped, family):
-        stance._set(q, dq)
-        configurations.append((stance._q.copy(), stance._v.copy()))
+    for q, dq in _walk_states(family):
+        stance.set_state(q, dq)
+        configurations.append((stance.q.copy(), stance.v.copy()))
     zero = np.zeros(model.nv)
     rooted = itertools.cycle(configurations)
-    states = itertools.cycle(_walk_states(biped, family))
+    states = itertools.cycle(_walk_states(family))
 
     def tick_path():
         q, v = next(rooted)
@@ -70,7 +70,14 @@ def time_model(biped, family, repeat: int = 30, number: int = 2000) -> tuple[lis
 def record_push_qps(biped, family, force: float = 600.0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     """The QPs (17) solved during a real push run under 'both'."""
     recorded: list = []
-    push_run(force, "both", biped=biped, family=family, keep_log=False, qp_recorder=recorded)
+
+    def recording_controller(biped, family, strategy: str, config: Config) -> AdaptiveController:
+        ctrl = AdaptiveController(biped, family, strategy, config.control, config.sim.dt)
+        ctrl.qp_recorder = recorded
+        return ctrl
+
+    push_run(force, "both", config=DEFAULT, biped=biped, family=family, keep_log=False,
+             controller_factory=recording_controller)
     return recorded
 
 

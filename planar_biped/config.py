@@ -1,21 +1,16 @@
 """Every modelling default of the project, in one typed, documented place.
 
-Robot geometry and inertia are *not* here: they live in ``robots/biped7.urdf`` and are
-read through Pinocchio.  What is here are the choices the paper leaves open (friction,
-margins, gains, protocol numbers), each with its unit and where it comes from.  Change a
+Robot geometry and inertia are *not* here: they live in the robot's URDF
+(``planar_biped/robots/biped7.urdf``) and are read through Pinocchio. What is here are the
+choices the paper leaves open (friction, margins, gains, protocol numbers), each with its
+unit; ``docs/modelling.md`` and ``docs/protocols.md`` give their sources and reasons. Change a
 default by building a new object, e.g. ``Config(contact=ContactConfig(mu=0.5))``; nothing
 else in the library hard-codes these numbers.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
-
-#: The committed robot description.
-DEFAULT_URDF = Path(__file__).resolve().parent.parent / "robots" / "biped7.urdf"
-#: The committed reference family.
-DEFAULT_FAMILY = Path(__file__).resolve().parent.parent / "data" / "family.npz"
+from dataclasses import dataclass, field
 
 
 @dataclass(frozen=True)
@@ -23,7 +18,7 @@ class ContactConfig:
     """Contact and actuation limits, the inequalities (9)-(10).
 
     Attributes:
-        mu: Coulomb friction coefficient [-] (DESIGN.md: 0.7).
+        mu: Coulomb friction coefficient [-].
         torque_limit: Bound on |u_i| [N m] for every actuated joint; ``None`` takes the
             URDF's ``effort`` limits, so that the robot file stays the one source.
         min_normal_force: Smallest admissible normal force [N] (unilaterality).
@@ -114,7 +109,7 @@ class SimConfig:
 
 @dataclass(frozen=True)
 class PushProtocol:
-    """DESIGN.md's push experiment.
+    """The push experiment (``docs/protocols.md``).
 
     Attributes:
         duration: Push duration [s].
@@ -146,10 +141,6 @@ class Config:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
-
-    def to_dict(self) -> dict:
-        """Plain-data view, e.g. to record the settings beside a result."""
-        return asdict(self)
 
 
 DEFAULT = Config()

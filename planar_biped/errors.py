@@ -1,4 +1,4 @@
-"""Exceptions raised by planar_biped.  Each message says what went wrong and what to do."""
+"""Exceptions raised by planar_biped. Each message says what went wrong and what to do."""
 
 
 class PlanarBipedError(Exception):
@@ -23,7 +23,3 @@ class FamilyError(PlanarBipedError):
 
 class OptimisationError(PlanarBipedError):
     """A gait optimisation failed to converge or returned a gait that violates a constraint."""
-
-
-class QPError(PlanarBipedError):
-    """The per-tick QP could not be solved (used only where falling back is not allowed)."""

@@ -7,15 +7,11 @@ comparison, the alternative it argues against (p1 itself switched instantaneousl
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-
-from planar_biped.errors import PlanarBipedError
-from planar_biped.experiments import hole_run
+from planar_biped import cli  # first: limits BLAS threads before numpy loads
+from planar_biped.experiments import HoleResult, hole_run, load_setup  # noqa: E402
 
 
-def _summary(result) -> dict:
+def _summary(result: HoleResult) -> dict:
     return {"mode": result.mode, "delta": result.delta, "p1_target": result.p1_target,
             "p1_final": result.p1_final, "convergence_seconds": result.convergence_seconds,
             "violations": result.violations, "tracking_error_rad": result.tracking_error_rad,
@@ -23,19 +19,16 @@ def _summary(result) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--delta", type=float, default=0.10, help="step-length change [m] (default +0.10)")
-    parser.add_argument("--steps", type=int, default=8, help="steps to simulate (default 8)")
-    parser.add_argument("--strategy", default="both", choices=("none", "p1", "p2", "both"))
-    parser.add_argument("--json", metavar="PATH", help="write the results as JSON")
-    parser.add_argument("--figure", metavar="PATH", help="write the paper's figure 8 (PNG)")
+    parser = cli.Parser(prog="avoid_hole.py", description=__doc__.splitlines()[0])
+    parser.add_argument("--delta", type=float, default=0.10,
+                        help="step-length change [m]; p1* + delta must stay in the family's domain")
+    parser.add_argument("--steps", type=cli.number("int", 4), default=8, help="steps to simulate, >= 4")
+    parser.add_argument("--strategy", default="both", choices=cli.STRATEGIES)
+    cli.add_json_option(parser)
+    parser.add_argument("--figure", type=cli.output_file, metavar="PATH", help="write the paper's figure 8 (PNG)")
     args = parser.parse_args(argv)
-    try:
-        smooth = hole_run(args.delta, "reference", args.steps, args.strategy)
-        instant = hole_run(args.delta, "instant", args.steps, args.strategy)
-    except PlanarBipedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    smooth = hole_run(args.delta, "reference", args.steps, args.strategy)
+    instant = hole_run(args.delta, "instant", args.steps, args.strategy)
     for r in (smooth, instant):
         err = r.tracking_error_rad
         print(f"{r.mode:>9}: p1 {r.p1_final:.4f} m (target {r.p1_target:.4f}), converged in "
@@ -43,19 +36,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{err['between_impacts']:.2e} rad between impacts, {err['at_impacts']:.2e} rad at impacts"
               + (f", FELL: {r.fell}" if r.fell else ""))
     if args.figure:
-        from planar_biped.experiments import load_setup
-        from planar_biped.plots import figure_hole
+        from planar_biped.viz.figures import figure_hole
 
         biped, family = load_setup()
         figure_hole(biped, family, smooth, args.figure, instant=instant)
         print(f"wrote {args.figure}")
-    if args.json:
-        payload = _summary(smooth)
-        payload["instant_switch"] = _summary(instant)
-        with open(args.json, "w") as fh:
-            json.dump(payload, fh, indent=2)
+    cli.write_json(args.json, _summary(smooth) | {"instant_switch": _summary(instant)})
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run(main)

@@ -5,27 +5,17 @@ Every timing is the median (and the 10-90 % spread) over repeated measurements; 
 holds them all.  Speed is measured here, never in the tests.
 """
 
-# ruff: noqa: E402  (the thread settings below must come before numpy is imported)
+# ruff: noqa: E402  (planar_biped.cli sets the BLAS threads before numpy is imported)
 from __future__ import annotations
 
 import os
-
-# Every matrix of the control loop is tiny: BLAS threads only make the worker processes of
-# the sweep fight over the two cores.
-# Set before numpy is imported; an explicit setting in the environment wins.
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-import argparse
-import json
-import os
 import platform
-import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from planar_biped import cli
 from planar_biped.bench import (
     compare_qp_solvers,
     machine_description,
@@ -45,9 +35,9 @@ def _stats(samples: list[float]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--json", metavar="PATH", help="write the results as JSON")
-    parser.add_argument("--repeat", type=int, default=30, help="repetitions of each micro-benchmark")
+    parser = cli.Parser(prog="bench.py", description=__doc__.splitlines()[0])
+    cli.add_json_option(parser)
+    parser.add_argument("--repeat", type=cli.number("int", 1), default=30, help="repetitions of each micro-benchmark")
     parser.add_argument("--quick", action="store_true", help="skip the sweep and the gait regeneration")
     args = parser.parse_args(argv)
     biped, family = load_setup()
@@ -97,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         out["sweep_deterministic"] = same
         print(f"four-strategy sweep: {out['sweep_seconds']['workers_1']:.1f} s (1 worker), "
               f"{out['sweep_seconds']['workers_2']:.1f} s (2 workers), same results: {same}")
-        from planar_biped.family import optimize_family
+        from planar_biped.reference.optimize import optimize_family
 
         start = time.perf_counter()
         regenerated = optimize_family(biped)
@@ -107,12 +97,11 @@ def main(argv: list[str] | None = None) -> int:
               f"(p1* moved by {out['gaits_p1_star_change']:.1e} m)")
     out["python"] = platform.python_version()
     out["cpus"] = os.cpu_count()
+    cli.write_json(args.json, out)
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(out, fh, indent=2)
         print(f"wrote {args.json}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run(main)

@@ -9,19 +9,17 @@ fig8_hole.png (the hole: the reference of (16) moved, and the instantaneous swit
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-import time
-from pathlib import Path
+import argparse  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
-import numpy as np
-from tqdm import tqdm
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
-from planar_biped import plots
-from planar_biped.config import DEFAULT_FAMILY
-from planar_biped.errors import PlanarBipedError
-from planar_biped.experiments import hole_run, load_setup, push_run
+from planar_biped import cli  # first: limits BLAS threads before numpy loads
+from planar_biped.experiments import hole_run, load_setup, push_run  # noqa: E402
+from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
+from planar_biped.viz import figures as plots  # noqa: E402
 
 #: Forces tried for figure 7, in order [N]: the paper's 600 N, then down in 50 N steps.
 PUSH_FORCES = tuple(float(f) for f in range(600, 0, -50))
@@ -102,28 +100,26 @@ def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10,
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=Path, default=Path("figures"), help="output directory (default: %(default)s)")
-    parser.add_argument("--family", type=Path, default=DEFAULT_FAMILY, help="reference family (default: %(default)s)")
-    parser.add_argument("--json", type=Path, default=None, help="write a machine-readable summary here")
+    parser = cli.Parser(prog="make_figures.py", description=__doc__,
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--out", type=cli.output_dir, default=Path("figures"),
+                        help="output directory (default: %(default)s)")
+    parser.add_argument("--family", type=Path, default=BIPED7_FAMILY, help="reference family (default: the package's)")
+    cli.add_json_option(parser, "a machine-readable summary")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     report: dict = {}
-    try:
-        biped, family = load_setup(family_path=str(args.family))
-        with tqdm(total=3, desc="figures", unit="fig") as bar:
-            bar.set_postfix_str("4-6: gaits and family")
-            report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out)]
-            bar.update()
-            bar.set_postfix_str("7: push")
-            _, report["push"] = push_figure(args.out, biped, family)
-            bar.update()
-            bar.set_postfix_str("8: hole")
-            _, report["hole"] = hole_figure(args.out, biped, family)
-            bar.update()
-    except PlanarBipedError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    biped, family = load_setup(family_path=str(args.family))
+    with tqdm(total=3, desc="figures", unit="fig") as bar:
+        bar.set_postfix_str("4-6: gaits and family")
+        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out)]
+        bar.update()
+        bar.set_postfix_str("7: push")
+        _, report["push"] = push_figure(args.out, biped, family)
+        bar.update()
+        bar.set_postfix_str("8: hole")
+        _, report["hole"] = hole_figure(args.out, biped, family)
+        bar.update()
     report["seconds"] = time.perf_counter() - start
     push = report["push"]
     if push["force_N"] != push["requested_force_N"]:
@@ -142,11 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     for path in [*report["gait_figures"], push["file"], report["hole"]["file"]]:
         print(f"figure: {path}")
     print(f"total {report['seconds']:.1f} s")
-    if args.json:
-        args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps(report, indent=2))
+    cli.write_json(args.json, report)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    cli.run(main)

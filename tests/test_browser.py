@@ -24,24 +24,12 @@ import pytest
 from PIL import Image
 
 from planar_biped import experiments
-from planar_biped.viz import (
-    COP_NODE,
-    FOOTPRINT_NODE,
-    OVERLAY_Y,
-    PUSH_NODE,
-    BipedScene,
-    LocalServer,
-    Playback,
-    resample,
-    write_html,
-)
+from planar_biped.viz import BipedScene, LocalServer, Playback, resample, write_html
+from planar_biped.viz.browser import launch
+from planar_biped.viz.scene import COP_NODE, FOOTPRINT_NODE, OVERLAY_Y, PUSH_NODE
 
 pytestmark = pytest.mark.browser
 
-CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync",
-                 "--no-first-run"]
 VIEWPORT = {"width": 800, "height": 600}
 #: float32 keyframes in three.js: ~1e-7 relative on positions of about 1 m (a few metres walked).
 POSE_TOL = 2e-6
@@ -49,19 +37,17 @@ POSE_TOL = 2e-6
 #: and of the overlays: push arrow red, CoP marker yellow (viz.PUSH_COLOUR, viz.COP_COLOUR).
 LINK_HUES = {"trunk": 220.0, "left": 22.0, "right": 120.0}
 OVERLAY_HUES = {"push": 0.0, "cop": 56.0}
-#: The push force [N] of the standalone-HTML run (DESIGN.md's 600 N push, strategy 'both').
+#: The push force [N] of the standalone-HTML run (the protocol's 600 N push, strategy 'both').
 PUSH_FORCE = 600.0
 
 
 @pytest.fixture(scope="module")
 def browser():
-    if not os.path.exists(CHROMIUM):
-        pytest.fail(f"{CHROMIUM} not found: install Debian's chromium (`apt-get install -y chromium`, as .ci/run "
-                    "does); this test drives that browser and must not be skipped.")
     from playwright.sync_api import sync_playwright
 
+    # Without Chromium, launch raises BrowserMissingError: the test fails, it does not skip.
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        browser = launch(p)
         yield browser
         browser.close()
 

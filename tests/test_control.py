@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 
 from planar_biped.bench import exact_qp
-from planar_biped.config import DEFAULT_FAMILY, ControlConfig
-from planar_biped.control import AccelerationQP, AdaptiveController
+from planar_biped.config import ControlConfig
+from planar_biped.control import AccelerationQP, AdaptiveController, QPStatus
 from planar_biped.errors import ParameterError
-from planar_biped.family import load_family
-from planar_biped.simulate import State
+from planar_biped.model import State
+from planar_biped.reference import load_family
+from planar_biped.robots import BIPED7_FAMILY
 
 
 @pytest.fixture(scope="module")
 def family(biped):
-    return load_family(DEFAULT_FAMILY, biped)
+    return load_family(BIPED7_FAMILY, biped)
 
 
 @pytest.mark.parametrize("n", [1, 2])
@@ -27,7 +28,7 @@ def test_qp_matches_exact_solution_and_kkt(n, rng):
         d = rng.uniform(0.2, 2.0, 18)  # x = 0 is feasible
         x_ref = rng.normal(0.0, 3.0, n)
         result = qp.solve(x_ref, C, d)
-        assert result.status == "solved"
+        assert result.status == QPStatus.SOLVED
         exact = exact_qp(x_ref, C, d)
         np.testing.assert_allclose(result.x, exact, atol=1e-7)
         kkt = qp.kkt_residual(x_ref, C, d)
@@ -41,7 +42,7 @@ def test_infeasible_qp_returns_least_violating_point():
     qp = AccelerationQP(1, 2)
     # x <= -1 and -x <= -1 (x >= 1): infeasible; the least-violating x is 0.
     result = qp.solve(np.array([3.0]), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]))
-    assert result.status == "relaxed"
+    assert result.status == QPStatus.RELAXED
     assert result.x[0] == pytest.approx(0.0, abs=1e-5)
     assert result.violation == pytest.approx(1.0, abs=1e-5)
 
@@ -54,7 +55,7 @@ def test_unconstrained_qp_gives_the_regulation_exactly(biped, family):
     ctrl.torque(0.0, State("left", 0.0, qd, J @ ctrl.dp))  # on the reference: a gentle, feasible tick
     cfg = ControlConfig()
     expected = np.array([-cfg.k1 * 0.01 - cfg.k2 * 0.02, -cfg.k3 * 0.1])
-    assert ctrl.info()[ctrl.INFO_KEYS.index("qp_status")] == 1
+    assert ctrl.info().qp_status == QPStatus.SOLVED
     np.testing.assert_allclose(ctrl.ddp, expected, atol=1e-9)
 
 

@@ -1,6 +1,6 @@
-"""The paper's experiments (section 5) as DESIGN.md's protocols define them.
+"""The paper's experiments (section 5) as docs/protocols.md defines them.
 
-Every bound below is physics or a protocol number (DESIGN.md), never a number produced by the
+Every bound below is physics or a protocol number (docs/protocols.md), never a number produced by the
 code under test.  Runs are deterministic; the expensive ones are shared through module fixtures.
 Measured values (1 kHz unless said) are printed (``pytest -s``) and quoted in the docstrings.
 """
@@ -24,7 +24,7 @@ from planar_biped.experiments import (
     tracking_error,
 )
 
-#: DESIGN.md's "back at nominal" tolerances.
+#: The protocol's "back at nominal" tolerances.
 P1_TOL, PACE_TOL = DEFAULT.push.p1_tol, DEFAULT.push.pace_tol
 
 
@@ -127,7 +127,7 @@ def test_none_is_pure_tracking_through_a_push(setup):
 
 
 def test_adaptation_saves_a_push_pure_tracking_cannot(setup):
-    """200 N: 'none' breaks (11); 'both' recovers (DESIGN.md's verdict)."""
+    """200 N: 'none' breaks (11); 'both' recovers (the commanded verdict)."""
     biped, family = setup
     none = push_run(200.0, "none", biped=biped, family=family, keep_log=False)
     both = push_run(200.0, "both", biped=biped, family=family, keep_log=False)

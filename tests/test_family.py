@@ -7,11 +7,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from planar_biped.config import DEFAULT, DEFAULT_FAMILY, ContactConfig
+from planar_biped.config import DEFAULT, ContactConfig
 from planar_biped.errors import FamilyError, ParameterError
-from planar_biped.family import Family, load_family, optimize_family
-from planar_biped.impact import impact
 from planar_biped.model import Biped, relabel_positions
+from planar_biped.model.impact import impact
+from planar_biped.reference import Family, load_family
+from planar_biped.reference.optimize import optimize_family
+from planar_biped.robots import BIPED7_FAMILY
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +96,7 @@ def test_missing_and_corrupt_files(biped, tmp_path):
     with pytest.raises(FamilyError, match="corrupt.*optimize_gaits.py"):
         load_family(bad, biped)
     truncated = tmp_path / "truncated.npz"
-    truncated.write_bytes(DEFAULT_FAMILY.read_bytes()[:2000])
+    truncated.write_bytes(BIPED7_FAMILY.read_bytes()[:2000])
     with pytest.raises(FamilyError, match="optimize_gaits.py"):
         load_family(truncated, biped)
 
@@ -113,9 +115,9 @@ def test_family_for_another_robot_or_settings_is_refused(biped, family, tmp_path
     with pytest.raises(FamilyError, match="another robot.*optimize_gaits.py"):
         load_family(other, biped)
     with pytest.raises(FamilyError, match="cop_margin"):
-        load_family(DEFAULT_FAMILY, biped, dataclasses.replace(DEFAULT.gait, cop_margin=0.03))
+        load_family(BIPED7_FAMILY, biped, dataclasses.replace(DEFAULT.gait, cop_margin=0.03))
     with pytest.raises(FamilyError, match="mu"):
-        load_family(DEFAULT_FAMILY, Biped(contact=ContactConfig(mu=0.5)))
+        load_family(BIPED7_FAMILY, Biped(contact=ContactConfig(mu=0.5)))
     roundtrip = tmp_path / "same.npz"
     family.save(roundtrip)
     again = load_family(roundtrip, biped)

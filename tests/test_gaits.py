@@ -11,13 +11,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planar_biped.casadi_dynamics import PlanarTree, StanceFunctions
 from planar_biped.config import DEFAULT
 from planar_biped.errors import OptimisationError, ParameterError, RobotModelError
-from planar_biped.family import load_family
-from planar_biped.gaits import optimize_fixed
-from planar_biped.impact import impact
-from planar_biped.model import _STANCE_SIGN, relabel_positions
+from planar_biped.model import STANCE_SIGN, relabel_positions
+from planar_biped.model.casadi_twin import PlanarTree, StanceFunctions
+from planar_biped.model.impact import impact
+from planar_biped.reference import load_family
+from planar_biped.reference.optimize import optimize_fixed
 
 TOL = 1e-8
 
@@ -29,7 +29,7 @@ def family(biped):
 
 @pytest.fixture(scope="module")
 def functions(biped):
-    return StanceFunctions(biped.stance["left"], _STANCE_SIGN, biped.foot.ankle_height)
+    return StanceFunctions(biped.stance["left"], STANCE_SIGN, biped.foot.ankle_height)
 
 
 def _states(rng, n=6):
@@ -75,7 +75,7 @@ def test_casadi_impact_equals_impact_law(biped, functions, rng):
 def test_mass_matrix_is_pinocchio_crba(biped, functions, rng):
     stance = biped.stance["left"]
     for q1, _, _ in _states(rng, 3):
-        M = pin.crba(stance.floating, stance.floating.createData(), np.concatenate([np.zeros(3), _STANCE_SIGN * q1]))
+        M = pin.crba(stance.floating, stance.floating.createData(), np.concatenate([np.zeros(3), STANCE_SIGN * q1]))
         M = np.triu(M) + np.triu(M, 1).T
         np.testing.assert_allclose(np.array(functions.impact_terms(q1)[0]), M, rtol=0, atol=1e-9)
 

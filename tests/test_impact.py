@@ -13,8 +13,8 @@ import pinocchio as pin
 import pytest
 
 from planar_biped.errors import StateError
-from planar_biped.impact import RELABEL_VELOCITY, ImpactResult, impact, impact_solve
 from planar_biped.model import other_side, relabel_positions
+from planar_biped.model.impact import RELABEL_VELOCITY, ImpactResult, impact, impact_solve
 
 SIDES = ("left", "right")
 LWA = pin.LOCAL_WORLD_ALIGNED
@@ -133,7 +133,7 @@ def test_impact_through_the_stance_models(biped, rng, side):
         result = impact(stance, q1, dq1)
         _, v_plus, _, _ = impact_solve(stance, q1, dq1)
         data = stance.floating.createData()
-        pin.forwardKinematics(stance.floating, data, stance._q, v_plus)
+        pin.forwardKinematics(stance.floating, data, stance.q, v_plus)
         fid = stance.floating.getFrameId("swing_ankle")
         np.testing.assert_allclose(pin.getFrameVelocity(stance.floating, data, fid, LWA).linear, 0, atol=1e-10)
         # In the new labels the old stance foot is the swing foot, moving at the lift-off velocity.

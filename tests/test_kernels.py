@@ -1,18 +1,20 @@
-"""The compiled kernels equal the plain linear algebra they stand for."""
+"""The compiled (numba) kernels equal the plain linear algebra they stand for."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
 
-from planar_biped import kernels
-from planar_biped.model import _STANCE_SIGN
+from planar_biped.control import tracking
+from planar_biped.model import STANCE_SIGN
+from planar_biped.reference.family import family_eval
+from planar_biped.sim import rigid
 
 
 def test_family_eval_matches_the_polynomial_and_its_derivatives(rng):
     a = rng.normal(size=(5, 5, 5))
     p1, p2, d1, d2 = 0.43, 0.17, 0.3, 1.2
-    q, J, n = kernels.family_eval(a, p1, p2, d1, d2)
+    q, J, n = family_eval(a, p1, p2, d1, d2)
 
     def value(x1, x2):
         return np.einsum("ikj,k,j->i", a, x1 ** np.arange(5), x2 ** np.arange(5))
@@ -32,8 +34,8 @@ def test_tracking_terms_solve_the_mid_interval_law(rng):
     J = rng.normal(size=(5, 2))
     dpm, ddp = rng.normal(size=2), rng.normal(size=2)
     h, kp, kd = 5e-4, 400.0, 40.0
-    sje, sce, qm, dqm = kernels.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, _STANCE_SIGN)
-    s = _STANCE_SIGN
+    sje, sce, qm, dqm = tracking.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, STANCE_SIGN)
+    s = STANCE_SIGN
     v = (sje @ ddp + sce) * s
     # v satisfies (14) at the mid-interval state it produces itself.
     q_mid, dq_mid = q + h * dq + 0.5 * h * h * v, dq + h * v
@@ -49,7 +51,7 @@ def test_affine_map_uses_the_symmetric_mass_matrix(biped, rng):
     M = pin.crba(stance.floating, stance.data, q).copy()
     full = np.triu(M) + np.triu(M, 1).T
     rnea0, sje, sce = rng.normal(size=8), rng.normal(size=(5, 2)), rng.normal(size=5)
-    WJ, base = kernels.affine_wrench_torque(M, rnea0, sje, sce)
+    WJ, base = tracking.affine_wrench_torque(M, rnea0, sje, sce)
     np.testing.assert_allclose(WJ, full[:, 3:] @ sje, rtol=1e-13)
     np.testing.assert_allclose(base, full[:, 3:] @ sce + rnea0, rtol=1e-13)
 
@@ -58,16 +60,16 @@ def test_qp_rows_and_command(rng):
     G, g = rng.normal(size=(15, 8)), rng.normal(size=15)
     WJ, base = rng.normal(size=(8, 2)), rng.normal(size=8)
     C, d = np.zeros((15, 2)), np.zeros(15)
-    kernels.qp_rows(G, g, WJ, base, 0, 1, 0.0, C, d)
+    tracking.qp_rows(G, g, WJ, base, 0, 1, 0.0, C, d)
     np.testing.assert_allclose(C, G @ WJ, rtol=1e-13)
     np.testing.assert_allclose(d, g - G @ base, rtol=1e-12)
     C1, d1 = np.zeros((15, 1)), np.zeros(15)
-    kernels.qp_rows(G, g, WJ, base, 1, -1, 0.7, C1, d1)  # p2_ddot free, p1_ddot held at 0.7
+    tracking.qp_rows(G, g, WJ, base, 1, -1, 0.7, C1, d1)  # p2_ddot free, p1_ddot held at 0.7
     np.testing.assert_allclose(C1[:, 0], (G @ WJ)[:, 1], rtol=1e-13)
     np.testing.assert_allclose(d1, g - G @ base - (G @ WJ)[:, 0] * 0.7, rtol=1e-12)
-    out, u = kernels.command(WJ, base, 0.3, -0.2, _STANCE_SIGN)
+    out, u = tracking.command(WJ, base, 0.3, -0.2, STANCE_SIGN)
     np.testing.assert_allclose(out, WJ @ [0.3, -0.2] + base, rtol=1e-13)
-    np.testing.assert_allclose(u, _STANCE_SIGN * out[3:], rtol=1e-13)
+    np.testing.assert_allclose(u, STANCE_SIGN * out[3:], rtol=1e-13)
 
 
 def test_rk4_kernels_integrate_a_harmonic_oscillator():
@@ -75,10 +77,10 @@ def test_rk4_kernels_integrate_a_harmonic_oscillator():
     q, v, h = np.array([1.0]), np.array([0.0]), 1e-2
     for _ in range(100):
         k1 = -q
-        q2, v2 = kernels.rk4_stage(q, v, v, k1, 0.5 * h)
-        q3, v3 = kernels.rk4_stage(q, v, v2, -q2, 0.5 * h)
-        q4, v4 = kernels.rk4_stage(q, v, v3, -q3, h)
-        q, v = kernels.rk4_combine(q, v, v2, v3, v4, k1, -q2, -q3, -q4, h)
+        q2, v2 = rigid.rk4_stage(q, v, v, k1, 0.5 * h)
+        q3, v3 = rigid.rk4_stage(q, v, v2, -q2, 0.5 * h)
+        q4, v4 = rigid.rk4_stage(q, v, v3, -q3, h)
+        q, v = rigid.rk4_combine(q, v, v2, v3, v4, k1, -q2, -q3, -q4, h)
     assert abs(q[0] - np.cos(1.0)) < 1e-9
     assert abs(v[0] + np.sin(1.0)) < 1e-9
 
@@ -87,6 +89,6 @@ def test_constraint_rows_on_rnea_output_are_the_same_rows(biped, rng):
     G, g = biped.constraint_rows(0.01)
     G_rnea, g_rnea = biped.constraint_rows_rnea(0.01)
     u, wrench = rng.normal(0, 50, 5), rng.normal(0, 100, 3)
-    rnea_output = np.concatenate([wrench, _STANCE_SIGN * u])  # [lambda; u'] with u = S u'
+    rnea_output = np.concatenate([wrench, STANCE_SIGN * u])  # [lambda; u'] with u = S u'
     np.testing.assert_allclose(G_rnea @ rnea_output, G @ np.concatenate([u, wrench]), rtol=1e-14)
     np.testing.assert_array_equal(g_rnea, g)

@@ -12,14 +12,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from planar_biped.config import DEFAULT_URDF
 from planar_biped.errors import RobotModelError, StateError
 from planar_biped.model import SWING_ANKLE_ROW, Biped, check_side, check_vector, other_side
+from planar_biped.robots import BIPED7_URDF
 
 SIDES = ("left", "right")
 LWA = pin.LOCAL_WORLD_ALIGNED
 WEIGHT = 40.0 * 9.81  # 392.4 N: the paper's 40 kg robot
-HEEL, TOE = -0.07, 0.15  # foot edges relative to the sole frame under the ankle [m] (DESIGN.md)
+HEEL, TOE = -0.07, 0.15  # foot edges relative to the sole frame under the ankle [m] (docs/modelling.md)
 MU, U_MAX = 0.7, 150.0
 
 
@@ -247,7 +247,7 @@ def test_cop_and_constraint_rows_reject_nonsense(biped):
 # -- bad input -------------------------------------------------------------------------------
 def _write_without(tmp_path, names, filename="robot.urdf"):
     """A copy of the URDF with the links named ``names`` removed, and the joints that reach them."""
-    root = ET.parse(DEFAULT_URDF).getroot()
+    root = ET.parse(BIPED7_URDF).getroot()
     for element in list(root):
         if element.tag == "link" and element.get("name") in names:
             root.remove(element)
@@ -271,7 +271,7 @@ def test_missing_urdf_is_a_clear_error(tmp_path):
 
 def test_malformed_urdf_is_a_clear_error(tmp_path):
     path = tmp_path / "broken.urdf"
-    path.write_text(DEFAULT_URDF.read_text()[:1500])  # cut mid-file: not well-formed XML
+    path.write_text(BIPED7_URDF.read_text()[:1500])  # cut mid-file: not well-formed XML
     with pytest.raises(RobotModelError, match="broken.urdf"):
         Biped(path)
     path.write_text("this is not xml at all")
@@ -313,13 +313,13 @@ def test_bad_state_is_a_clear_error(biped, side):
 
 def test_urdf_without_a_trunk_is_a_clear_error(tmp_path):
     path = tmp_path / "torso.urdf"
-    path.write_text(DEFAULT_URDF.read_text().replace('"trunk"', '"torso"'))
+    path.write_text(BIPED7_URDF.read_text().replace('"trunk"', '"torso"'))
     with pytest.raises(RobotModelError, match="trunk"):
         Biped(path)
 
 
 def test_urdf_with_different_feet_is_a_clear_error(tmp_path):
-    text = DEFAULT_URDF.read_text()
+    text = BIPED7_URDF.read_text()
     toe = '<child link="right_toe"/>\n    <origin xyz="0.15 0 -0.05"'
     assert toe in text
     path = tmp_path / "long_right_foot.urdf"

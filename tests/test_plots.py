@@ -9,7 +9,7 @@ import pytest
 
 from planar_biped.errors import ParameterError
 from planar_biped.experiments import load_setup, push_run
-from planar_biped.plots import figure_push
+from planar_biped.viz.figures import figure_push
 
 _SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "make_figures.py"
 

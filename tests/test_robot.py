@@ -2,7 +2,8 @@
 
 Expected numbers are typed from the paper (Wieber & Chevallereau, section 4.1), from the
 RABBIT data of Westervelt, Grizzle & Koditschek (IEEE TAC 2003) for the centres of mass, and
-from DESIGN.md for the feet -- never read back from ``robots/make_urdf.py``.
+from the project's foot geometry (docs/modelling.md) -- never read back from the generator,
+``planar_biped/robots/make_biped7.py``.
 """
 
 from __future__ import annotations
@@ -15,9 +16,9 @@ import pinocchio as pin
 import pytest
 import yourdfpy
 
-from planar_biped.config import DEFAULT_URDF
+from planar_biped.robots import BIPED7_URDF
 
-ROBOTS = Path(__file__).resolve().parent.parent / "robots"
+ROBOTS = Path(__file__).resolve().parent.parent / "planar_biped" / "robots"
 SIDES = ("left", "right")
 G = 9.81
 
@@ -32,7 +33,7 @@ TOTAL_MASS = 40.0  # 20 + 2 * (6.8 + 3.2)
 
 
 def _load_generator():
-    spec = importlib.util.spec_from_file_location("make_urdf", ROBOTS / "make_urdf.py")
+    spec = importlib.util.spec_from_file_location("make_biped7", ROBOTS / "make_biped7.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -43,9 +44,9 @@ def _inertia(model: pin.Model, joint: str) -> pin.Inertia:
 
 
 def test_committed_urdf_is_what_the_generator_writes():
-    assert DEFAULT_URDF == ROBOTS / "biped7.urdf"
-    assert DEFAULT_URDF.read_text() == _load_generator().urdf_text(), (
-        "robots/biped7.urdf is stale: run python robots/make_urdf.py")
+    assert BIPED7_URDF == ROBOTS / "biped7.urdf"
+    assert BIPED7_URDF.read_text() == _load_generator().urdf_text(), (
+        "planar_biped/robots/biped7.urdf is stale: run python -m planar_biped.robots.make_biped7")
 
 
 @pytest.mark.parametrize("segment, joint", [("trunk", "root_joint"), ("thigh", "hip"), ("shank", "knee")])
@@ -86,7 +87,7 @@ def test_centres_of_mass_and_lengths_are_the_papers(biped):
         np.testing.assert_allclose(frame["heel"] - ankle, [-HEEL_BEHIND_ANKLE, 0, -ANKLE_HEIGHT], atol=1e-12)
         np.testing.assert_allclose(frame["toe"] - frame["heel"], [FOOT_LENGTH, 0, 0], atol=1e-12)
     # The trunk's length is only drawn (nothing hangs at its top): the visual spans 0.625 m above the hip.
-    urdf = yourdfpy.URDF.load(str(DEFAULT_URDF), build_scene_graph=False, load_meshes=False)
+    urdf = yourdfpy.URDF.load(str(BIPED7_URDF), build_scene_graph=False, load_meshes=False)
     visual = urdf.link_map["trunk"].visuals[0]
     assert visual.geometry.box.size[2] == pytest.approx(PAPER["trunk"][0])
     assert visual.origin[2, 3] == pytest.approx(PAPER["trunk"][0] / 2)
@@ -140,7 +141,7 @@ def _planar_pose(x: float, z: float, pitch: float) -> np.ndarray:
 
 def test_pinocchio_forward_kinematics_agrees_with_yourdfpy(biped, rng):
     model, data = biped.full, biped.full.createData()
-    urdf = yourdfpy.URDF.load(str(DEFAULT_URDF), build_scene_graph=True, load_meshes=False,
+    urdf = yourdfpy.URDF.load(str(BIPED7_URDF), build_scene_graph=True, load_meshes=False,
                               build_collision_scene_graph=False)
     # URDF link -> the Pinocchio frame at the same place.
     links = {f"{s}_{link}": f"{s}_{link}" for s in SIDES for link in ("thigh", "shank", "foot",

@@ -8,7 +8,7 @@ import pytest
 
 from planar_biped.config import SimConfig
 from planar_biped.errors import ParameterError, StateError
-from planar_biped.simulate import ConstantTorque, Push, Simulator, State
+from planar_biped.sim import ConstantTorque, Push, Simulator, State
 
 # A crouched single-support posture: the robot sags under gravity but stays up for a while.
 POSE = np.array([-0.1, 0.3, -0.2, 0.35, 0.6])

@@ -1,13 +1,10 @@
-"""Compiled inner loops of the control tick and of the integrator (numba).
+"""The per-tick algebra of the tracking law (14) and of (7)-(8), (15) as affine maps of p_ddot.
 
-Each control tick strings together a few dozen operations on vectors of five joints.
-As separate numpy calls each costs about a microsecond of interpreter overhead, far more
-than the arithmetic, so the loop-heavy glue between Pinocchio and ProxSuite calls is
-compiled here instead.  Nothing here models the dynamics: M, N, G and the Jacobians come
-from Pinocchio; these functions only combine them.
-
-Every function is a plain numerical function of its arguments; ``f.py_func`` is the
-uncompiled Python version (tests use it to check the compiled one).
+Each control tick strings together a few dozen operations on vectors of five joints. As
+separate numpy calls each costs about a microsecond of interpreter overhead, far more than
+the arithmetic, so this glue between the Pinocchio and ProxSuite calls is compiled with
+numba. Nothing here models the dynamics: M, N, G come from Pinocchio; these functions only
+combine them. ``f.py_func`` is the uncompiled Python version of each (the tests check both).
 """
 
 from __future__ import annotations
@@ -15,50 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-NQ1 = 5
-NCOEF = 5
-
-
-@njit(cache=True)
-def _power_rows(x: float) -> np.ndarray:
-    """[x^k; d/dx x^k; d2/dx2 x^k] for k = 0..4, shape (3, 5)."""
-    out = np.zeros((3, NCOEF))
-    x2 = x * x
-    out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4] = 1.0, x, x2, x2 * x, x2 * x2
-    out[1, 1], out[1, 2], out[1, 3], out[1, 4] = 1.0, 2.0 * x, 3.0 * x2, 4.0 * x2 * x
-    out[2, 2], out[2, 3], out[2, 4] = 2.0, 6.0 * x, 12.0 * x2
-    return out
-
-
-@njit(cache=True)
-def family_eval(a: np.ndarray, p1: float, p2: float, d1: float, d2: float):
-    """q1d, J = dq1d/dp and n = (dJ/dt) dp of the family (12) with coefficients a[i, k, j].
-
-    Returns:
-        (q1d (5,) [rad], J (5, 2), n (5,)).
-    """
-    X = _power_rows(p1)
-    Z = _power_rows(p2)
-    # Y[a, b, i] = d^(a+b) q1d_i / dp1^a dp2^b, only the six entries (a + b <= 2) needed.
-    q = np.zeros(NQ1)
-    J = np.zeros((NQ1, 2))
-    n = np.zeros(NQ1)
-    for i in range(NQ1):
-        y00 = y10 = y01 = y20 = y11 = y02 = 0.0
-        for k in range(NCOEF):
-            for j in range(NCOEF):
-                c = a[i, k, j]
-                y00 += c * X[0, k] * Z[0, j]
-                y10 += c * X[1, k] * Z[0, j]
-                y01 += c * X[0, k] * Z[1, j]
-                y20 += c * X[2, k] * Z[0, j]
-                y11 += c * X[1, k] * Z[1, j]
-                y02 += c * X[0, k] * Z[2, j]
-        q[i] = y00
-        J[i, 0] = y10
-        J[i, 1] = y01
-        n[i] = y20 * d1 * d1 + 2.0 * y11 * d1 * d2 + y02 * d2 * d2
-    return q, J, n
+from ..model.coordinates import NQ1
 
 
 @njit(cache=True)
@@ -152,26 +106,3 @@ def command(WJ, base, ddp0, ddp1, sign):
     for i in range(nv - 3):
         u[i] = sign[i] * out[3 + i]
     return out, u
-
-
-@njit(cache=True)
-def rk4_stage(q, v, v_prev, k_prev, c):
-    """An RK4 stage of q_ddot = f(q, q_dot): (q + c v_prev, v + c k_prev)."""
-    qs = np.empty_like(q)
-    vs = np.empty_like(v)
-    for i in range(q.shape[0]):
-        qs[i] = q[i] + c * v_prev[i]
-        vs[i] = v[i] + c * k_prev[i]
-    return qs, vs
-
-
-@njit(cache=True)
-def rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h):
-    """The RK4 step from the four stages' velocities and accelerations."""
-    qn = np.empty_like(q)
-    vn = np.empty_like(v)
-    w = h / 6.0
-    for i in range(q.shape[0]):
-        qn[i] = q[i] + w * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
-        vn[i] = v[i] + w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return qn, vn

@@ -1,15 +1,15 @@
-"""Offline optimal gaits: one step of periodic walking, section 4.2 (first two bullets).
+"""The NLP of one optimal step (section 4.2, first two bullets), solved with CasADi/IPOPT.
 
 Each of the five massive joints q1 follows a 4th-degree polynomial of time over [0, T].
 The optimiser minimises the paper's energy criterion int_0^T sum u_i^2 dt subject to the
 single-support dynamics (7)-(8), the contact and torque inequalities (9)-(10) with the CoP
 kept ``GaitConfig.cop_margin`` inside the foot, and periodicity through the impact law (6),
-plus the extra constraints of DESIGN.md without which the optimum degenerates (trunk
+plus the constraints without which the optimum degenerates (``docs/modelling.md``: trunk
 within +-30 deg, swing-foot clearance, downward touchdown, physical impact, no knee
 hyperextension).
 
 The dynamics are CasADi expressions generated from the Pinocchio model's own tree
-(``casadi_dynamics``); IPOPT solves the NLP with the exact Hessian.  The path constraints
+(``model.casadi_twin``); IPOPT solves the NLP with the exact Hessian. The path constraints
 are enforced at Gauss-Legendre nodes (plus both ends of the step), then checked on a grid
 ``check_factor`` times denser; violated check points join the enforced set and the NLP is
 solved again (an exchange method for this semi-infinite problem), so the returned gait
@@ -22,22 +22,20 @@ polynomials of order one whatever the duration; ``Gait`` stores them in powers o
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
 
-from .casadi_dynamics import StanceFunctions
-from .config import DEFAULT, GaitConfig
-from .errors import OptimisationError, ParameterError
-from .impact import RELABEL_VELOCITY
-from .model import _STANCE_SIGN, NQ1, Q1_NAMES, SWING_ANKLE_ROW, Biped
+from ..config import DEFAULT, GaitConfig
+from ..errors import OptimisationError, ParameterError
+from ..model.biped import Biped
+from ..model.casadi_twin import StanceFunctions
+from ..model.coordinates import NQ1, Q1_NAMES, STANCE_SIGN
+from ..model.impact import RELABEL_POSITION, RELABEL_VELOCITY
+from .gait import NCOEF, Gait, basis
 
-DEGREE = 4
-NCOEF = DEGREE + 1
-#: Relabelling of the legs at impact as a matrix: q1(0) = RELABEL_POSITION @ q1(T).
-RELABEL_POSITION = np.array([SWING_ANKLE_ROW, [0, 0, 0, 0, 1], [0, 0, 0, 1, 0], [0, 0, 1, 0, 0],
-                             [0, 1, 0, 0, 0]], dtype=float)
 #: Enforced path rows keep this many check tolerances of slack (see ``_solver``).
 _BACKOFF = 10.0
 #: Exchange points come in blocks of this many NLP parameters.
@@ -49,100 +47,13 @@ _MAX_EXCHANGES = 8
 #: wandered off, and the next deterministic start is cheaper than waiting.
 _MAX_ITER = 300
 #: Range of the free duration of the preferred gait [s].
-_DURATION_BOUNDS = (0.15, 1.5)
-#: Deterministic initial durations [s] of the preferred gait's restarts.
-_PREFERRED_STARTS = (0.45, 0.40, 0.55)
-
-
-def _basis(s: np.ndarray, order: int) -> np.ndarray:
-    """d^order/ds^order of [1, s, ..., s^4] at each s, shape (len(s), 5)."""
-    s = np.atleast_1d(np.asarray(s, dtype=float))
-    out = np.zeros((s.size, NCOEF))
-    for k in range(order, NCOEF):
-        out[:, k] = np.prod(np.arange(k - order + 1, k + 1)) * s ** (k - order)
-    return out
-
-
-@dataclass(frozen=True)
-class Gait:
-    """One optimal step: q1(t) = coefficients @ [1, t, t^2, t^3, t^4], t in [0, duration].
-
-    Attributes:
-        coefficients: (5, 5), row i the polynomial of joint ``Q1_NAMES[i]`` in powers of
-            t [rad/s^k].
-        duration: Step duration T [s].
-        step_length: Step length L [m] (landed sole relative to the stance sole).
-        cost: int_0^T sum u_i^2 dt [N^2 m^2 s] (divided by L if ``cost_per_metre``).
-        max_violation: Largest constraint violation on the dense check grid, in each
-            constraint's own unit ([N m], [N], [m], [rad], [N s], [m/s]); <= 0 means slack.
-        solve_seconds: Wall time of the whole optimisation, restarts and exchanges included [s].
-        active: Names of the constraints active at the optimum.
-        status: IPOPT's return status of the final solve.
-        touchdown_velocity: (vx, vz) of the landing sole just before impact [m/s].
-        impulse: (Lambda_x, Lambda_z) of the landing impact at the ankle [N s].
-    """
-
-    coefficients: np.ndarray
-    duration: float
-    step_length: float
-    cost: float
-    max_violation: float
-    solve_seconds: float
-    active: tuple[str, ...]
-    status: str
-    touchdown_velocity: tuple[float, float] = (float("nan"), float("nan"))
-    impulse: tuple[float, float] = (float("nan"), float("nan"))
-    exchanges: int = 0
-    enforced_points: int = 0
-
-    def _eval(self, t, order: int) -> np.ndarray:
-        t = np.asarray(t, dtype=float)
-        out = _basis(t.ravel(), order) @ self.coefficients.T
-        return out[0] if t.ndim == 0 else out
-
-    def q(self, t) -> np.ndarray:
-        """Joint positions [rad] at time(s) t [s]: shape (5,) for a scalar, (n, 5) for n times."""
-        return self._eval(t, 0)
-
-    def dq(self, t) -> np.ndarray:
-        """Joint velocities [rad/s] at time(s) t [s]."""
-        return self._eval(t, 1)
-
-    def ddq(self, t) -> np.ndarray:
-        """Joint accelerations [rad/s^2] at time(s) t [s]."""
-        return self._eval(t, 2)
-
-    def inverse_dynamics(self, biped: Biped, t) -> tuple[np.ndarray, np.ndarray]:
-        """Torques u [N m] (n, 5) and contact wrench lambda (n, 3) along the gait, by Pinocchio."""
-        stance = biped.stance["left"]
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        q, dq, ddq = self.q(t), self.dq(t), self.ddq(t)
-        out = [stance.inverse_dynamics(q[i], dq[i], ddq[i]) for i in range(t.size)]
-        return np.array([o[0] for o in out]), np.array([o[1] for o in out])
-
-    def start_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q1, dq1) just after the impact that starts the step."""
-        return self.q(0.0), self.dq(0.0)
-
-    def end_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """(q1, dq1) just before the impact that ends the step."""
-        return self.q(self.duration), self.dq(self.duration)
-
-    def summary(self) -> dict:
-        """Plain-data view for JSON reports."""
-        return {"step_length": self.step_length, "duration": self.duration, "cost": self.cost,
-                "max_violation": self.max_violation, "solve_seconds": self.solve_seconds,
-                "active": list(self.active), "status": self.status,
-                "touchdown_velocity": list(self.touchdown_velocity), "impulse": list(self.impulse),
-                "exchanges": self.exchanges}
-
-
-class _Constraints:
-    """Names of the inequality rows at one point of the step, in the order of ``_path``."""
-
-    PATH = ([f"torque_max_{n}" for n in Q1_NAMES] + [f"torque_min_{n}" for n in Q1_NAMES]
-            + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
-               "trunk_forward", "trunk_backward", "knee_stance", "knee_swing", "clearance"])
+DURATION_BOUNDS = (0.15, 1.5)
+#: Names of the inequality rows at one point of the step, in the order of ``_path_fn``.
+PATH_CONSTRAINTS = tuple([f"torque_max_{n}" for n in Q1_NAMES] + [f"torque_min_{n}" for n in Q1_NAMES]
+                         + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
+                            "trunk_forward", "trunk_backward", "knee_stance", "knee_swing", "clearance"])
+#: A start is (initial duration T [s], coefficients in powers of s (5x5) [rad]).
+Start = tuple[float, np.ndarray]
 
 
 class GaitOptimiser:
@@ -160,7 +71,7 @@ class GaitOptimiser:
         self.biped = biped
         self.config = config
         self.stance = biped.stance["left"]  # the legs are identical: one side serves both
-        self.fun = StanceFunctions(self.stance, _STANCE_SIGN, biped.foot.ankle_height)
+        self.fun = StanceFunctions(self.stance, STANCE_SIGN, biped.foot.ankle_height)
         self.G, self.g = biped.constraint_rows(config.cop_margin)
         nodes, weights = np.polynomial.legendre.leggauss(config.n_nodes)
         self.quad_nodes = 0.5 * (nodes + 1.0)
@@ -196,7 +107,15 @@ class GaitOptimiser:
         )
         return ca.Function("path", [C, T, s], [rows, u])
 
-    def _terminal_function(self, kind: str) -> tuple[ca.Function, list[str]]:
+    def _terminal_names(self) -> list[str]:
+        """Names of the touchdown and impact inequalities, in the order of ``_terminal_function``."""
+        names = ["touchdown_descent", "liftoff", "impulse_normal", "impact_friction_forward",
+                 "impact_friction_backward"]
+        if self.config.touchdown_speed_cap is not None:
+            names += ["touchdown_speed_forward", "touchdown_speed_backward"]
+        return names
+
+    def _terminal_function(self, kind: str) -> ca.Function:
         """(x, L) -> touchdown and impact inequalities (<= 0), equalities (= 0), and a record.
 
         x = [vec(C), T, v+ (without the foot pitch), Lambda]; C in powers of s.
@@ -213,23 +132,20 @@ class GaitOptimiser:
         par = ca.SX.sym("L")
         L = cfg.speed * T if kind == "preferred" else par
         x = ca.vertcat(ca.vec(C), T, vk, Lam)
-        q_end, dq_end = C @ ca.DM(_basis(1.0, 0)[0]), C @ ca.DM(_basis(1.0, 1)[0]) / T
-        q_start, dq_start = C @ ca.DM(_basis(0.0, 0)[0]), C @ ca.DM(_basis(0.0, 1)[0]) / T
+        q_end, dq_end = C @ ca.DM(basis(1.0, 0)[0]), C @ ca.DM(basis(1.0, 1)[0]) / T
+        q_start, dq_start = C @ ca.DM(basis(0.0, 0)[0]), C @ ca.DM(basis(0.0, 1)[0]) / T
         pos_end, vel_end = self.fun.swing_sole(q_end, dq_end)
         M, J_land, J_lift = self.fun.impact_terms(q_end)
         nb = self.fun.nb
-        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(_STANCE_SIGN) * dq_end)  # stance foot was still
+        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(STANCE_SIGN) * dq_end)  # stance foot was still
         lift = J_lift @ vplus
         mu = self.biped.contact.mu
         ineq = [vel_end[1],  # the swing foot lands moving down
                 -lift[1],  # the old stance foot lifts off
                 -Lam[1],  # the impulse pushes
                 Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]]  # and lies in the friction cone
-        names = ["touchdown_descent", "liftoff", "impulse_normal", "impact_friction_forward",
-                 "impact_friction_backward"]
         if cfg.touchdown_speed_cap is not None:
             ineq += [vel_end[0] - cfg.touchdown_speed_cap, -vel_end[0] - cfg.touchdown_speed_cap]
-            names += ["touchdown_speed_forward", "touchdown_speed_backward"]
         eq = ca.vertcat(
             pos_end[1], pos_end[0] - L,  # the swing sole lands at height 0, one step ahead
             q_start - ca.DM(RELABEL_POSITION) @ q_end,  # periodic positions
@@ -239,8 +155,7 @@ class GaitOptimiser:
             dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:]),
         )
         record = ca.vertcat(vel_end, Lam, lift)
-        fn = ca.Function(f"terminal_{kind}", [x, par], [ca.vertcat(*ineq), eq, record])
-        return fn, names
+        return ca.Function(f"terminal_{kind}", [x, par], [ca.vertcat(*ineq), eq, record])
 
     def _solver(self, kind: str, n_extra: int, warm: bool):
         """IPOPT solver with the base points fixed and ``n_extra`` exchange points as parameters.
@@ -252,7 +167,7 @@ class GaitOptimiser:
         if key in self._solvers:
             return self._solvers[key]
         cfg = self.config
-        terminal, names = self._terminal_function(kind)
+        terminal = self._terminal_function(kind)
         nx = NQ1 * NCOEF + 1 + len(self.fun.impact_keep) + 2
         x = ca.SX.sym("x", nx)
         p = ca.SX.sym("p", 1 + n_extra)  # [L, s of the exchange points]
@@ -287,7 +202,7 @@ class GaitOptimiser:
         # Back the path rows off by the check tolerance: a peak found next to an enforced
         # point then has that much room, and the exchange rounds terminate.
         ubg[: path.numel()] = -_BACKOFF * cfg.tol
-        entry = (solver, lbg, ubg, terminal, names, path.numel() - n_extra * len(_Constraints.PATH))
+        entry = (solver, lbg, ubg, terminal, path.numel() - n_extra * len(PATH_CONSTRAINTS))
         self._solvers[key] = entry
         return entry
 
@@ -298,8 +213,8 @@ class GaitOptimiser:
 
     def _pack(self, C: np.ndarray, T: float) -> np.ndarray:
         """Initial x: coefficients and duration, the impact's v+ and Lambda from Pinocchio."""
-        q_end = C @ _basis(1.0, 0)[0]
-        dq_end = C @ _basis(1.0, 1)[0] / T
+        q_end = C @ basis(1.0, 0)[0]
+        dq_end = C @ basis(1.0, 1)[0] / T
         vplus, Lam, _ = self.fun.impact(q_end, dq_end)
         return np.concatenate([C.T.ravel(), [T], vplus[self.fun.impact_keep], Lam])
 
@@ -311,15 +226,18 @@ class GaitOptimiser:
         rows[ends, -1] = -np.inf  # no clearance constraint where the feet touch the ground
         return rows
 
-    def initial_coefficients(self, step_length: float, duration: float) -> np.ndarray:
+    def initial_coefficients(self, step_length: float) -> np.ndarray:
         """Deterministic symmetric walking guess, in powers of s (5x5) [rad].
 
         Both legs nearly straight (knees bent 0.1 rad), the stance leg sweeping from
         leaning back to leaning forward by the half-step angle, the swing leg mirroring it
         with its knee flexing mid-step to lift the foot, the trunk upright.  The pose at
-        s = 0 is the relabelled pose at s = 1, so positions start periodic.
+        s = 0 is the relabelled pose at s = 1, so positions start periodic. The guess is a
+        path; its timing is the NLP's.
+
+        Args:
+            step_length: the step to guess for [m].
         """
-        del duration  # the guess is a path; its timing is the NLP's
         leg = self._leg_length()
         alpha = float(np.arcsin(np.clip(step_length / (2.0 * leg), -0.9, 0.9)))
         kappa, lift = 0.1, 0.6
@@ -332,107 +250,133 @@ class GaitOptimiser:
         q[:, 2] = beta - kappa / 2  # trunk pitch -(q0 + q1 + q2) = 0
         q[:, 3] = -beta - k_swing / 2  # swing thigh ahead when beta > 0 (mirror of stance)
         q[:, 4] = k_swing
-        coef, *_ = np.linalg.lstsq(_basis(s, 0), q, rcond=None)
+        coef, *_ = np.linalg.lstsq(basis(s, 0), q, rcond=None)
         return coef.T
 
     def _leg_length(self) -> float:
-        # Hip to swing ankle at the zero pose, read from the Pinocchio model.
+        """Hip to swing ankle at the zero pose [m], read from the Pinocchio model."""
         pts = self.stance.points(np.zeros(NQ1))
         return float(pts["hip"][1] - pts["swing_ankle"][1])
 
     # -- solving --------------------------------------------------------------------------
-    def solve(self, kind: str, step_length: float, duration: float,
-              starts: list[np.ndarray]) -> Gait:
-        """Solve from each start (coefficient matrices in powers of s), keep the cheapest."""
+    def solve(self, kind: str, step_length: float, starts: Sequence[Start], what: str) -> Gait:
+        """Solve from each start, keep the cheapest converged gait.
+
+        Args:
+            kind: 'preferred' (free duration, L = speed T) or 'fixed' (duration = the starts').
+            step_length: L [m] for 'fixed' (ignored by 'preferred').
+            starts: (initial duration [s], coefficients in powers of s) pairs, tried in order.
+            what: how to name the gait in an error message.
+
+        Raises:
+            OptimisationError: no start converged to a gait meeting every constraint.
+        """
         t0 = time.perf_counter()
         best, failures = None, []
-        for C0 in starts:
+        for T0, C0 in starts:
             try:
-                gait = self._solve_one(kind, step_length, duration, C0)
+                gait = self._solve_one(kind, step_length, T0, C0)
             except OptimisationError as exc:
-                failures.append(str(exc))
+                failures.append(f"start T = {T0:.3f} s: {exc}")
                 continue
             if best is None or gait.cost < best.cost - 1e-9:
                 best = gait
         if best is None:
-            what = "preferred gait" if kind == "preferred" else f"gait L = {step_length} m, T = {duration} s"
             raise OptimisationError(f"every start failed for the {what}: " + " | ".join(failures)
-                                    + ". Try another initial guess (init=...), more n_nodes, or looser "
-                                    "constraints (GaitConfig), and check the step is feasible for the robot.")
-        return _replace(best, solve_seconds=time.perf_counter() - t0)
+                                    + ". Try more n_nodes or looser constraints (GaitConfig), and check "
+                                    "the step is feasible for the robot.")
+        return replace(best, solve_seconds=time.perf_counter() - t0)
 
     def _solve_one(self, kind: str, step_length: float, duration: float, C0: np.ndarray) -> Gait:
-        cfg = self.config
+        """One start: solve, check densely, add the violated peaks, solve again (exchange method)."""
+        if kind == "preferred":
+            step_length = self.config.speed * duration  # a label only: L = speed T is a constraint
         x0 = self._pack(C0, duration)
-        lbT, ubT = _DURATION_BOUNDS if kind == "preferred" else (duration, duration)
-        nx = x0.size
-        lbx, ubx = np.full(nx, -np.inf), np.full(nx, np.inf)
-        iT = NQ1 * NCOEF
-        lbx[iT], ubx[iT] = lbT, ubT
-        nrow = len(_Constraints.PATH)
+        lbT, ubT = DURATION_BOUNDS if kind == "preferred" else (duration, duration)
+        lbx, ubx = np.full(x0.size, -np.inf), np.full(x0.size, np.inf)
+        lbx[NQ1 * NCOEF], ubx[NQ1 * NCOEF] = lbT, ubT
         extras: list[float] = []  # exchange points, in order of arrival
-        lam_g = lam_x = None
+        multipliers = None
         for exchange in range(_MAX_EXCHANGES + 1):
-            # Pad the exchange points to a multiple of _SLOTS (building a solver costs more
-            # than solving it, so few sizes are built) with the
-            # node of most slack, whose duplicate rows cannot make the constraints degenerate.
-            slots = 0 if not extras else -(-len(extras) // _SLOTS) * _SLOTS
-            pad = [self._slackest_node(x0)] * (slots - len(extras))
-            solver, lbg, ubg, terminal, ineq_names, nbase_rows = self._solver(kind, slots, exchange > 0)
-            args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
-                    "p": np.concatenate([[step_length], extras, pad])}
-            if lam_g is not None:
-                old_base, old_extra, old_tail = lam_g
-                new_extra = np.zeros(slots * nrow)
-                new_extra[: old_extra.size] = old_extra
-                args["lam_g0"] = np.concatenate([old_base, new_extra, old_tail])
-                args["lam_x0"] = lam_x
-            sol = solver(**args)
-            stats = solver.stats()
-            status = stats["return_status"]
-            if not stats["success"]:
-                raise OptimisationError(f"IPOPT returned {status} after {stats['iter_count']} iterations "
-                                        f"({kind}, exchange round {exchange})")
-            x0 = np.array(sol["x"]).ravel()
-            lg = np.array(sol["lam_g"]).ravel()
-            lam_x = np.array(sol["lam_x"]).ravel()
-            n_real = len(extras) * nrow
-            lam_g = (lg[:nbase_rows], lg[nbase_rows: nbase_rows + n_real], lg[nbase_rows + slots * nrow:])
+            x0, multipliers, terminal, status, cost = self._exchange_round(
+                kind, step_length, x0, lbx, ubx, extras, multipliers, exchange)
             C, T = self._unpack(x0)
             rows = self.path_rows(C, T, self.check_points)
             peaks, peak_values = self._refined_peaks(C, T, rows)
-            worst = np.concatenate([rows.max(axis=1), peak_values])
-            known = set(extras) | set(self.base_points)
-            # A violated peak joins the enforced set with a small cluster around it: the
-            # peak still drifts as the solution changes, and the cluster keeps it pinned.
-            h = self.check_points[1] - self.check_points[0]
-            bad = sorted({float(np.clip(s + d, 0.0, 1.0)) for s, v in zip(peaks, peak_values, strict=True)
-                          if v > cfg.tol for d in (0.0, -h / 8, h / 8, -h / 64, h / 64)} - known)
-            if worst.max() <= cfg.tol:
+            worst = float(np.concatenate([rows.max(axis=1), peak_values]).max())
+            if worst <= self.config.tol:
                 break
+            bad = self._new_exchange_points(peaks, peak_values, extras)
             if not bad:
-                raise OptimisationError(f"the dense check finds a violation of {worst.max():.3g} at an enforced "
+                raise OptimisationError(f"the dense check finds a violation of {worst:.3g} at an enforced "
                                         f"point ({kind}, L = {step_length} m): IPOPT's tolerance is too loose")
             extras += bad
         else:
-            raise OptimisationError(f"the dense check still finds violations up to {worst.max():.3g} after "
+            raise OptimisationError(f"the dense check still finds violations up to {worst:.3g} after "
                                     f"{_MAX_EXCHANGES} exchange rounds ({kind}, L = {step_length} m)")
-        ineq, _, record = (np.array(v).ravel() for v in terminal(x0, step_length))
+        return self._gait(kind, step_length, x0, terminal, status, cost, rows, extras, peaks, exchange)
+
+    def _exchange_round(self, kind, step_length, x0, lbx, ubx, extras, multipliers, exchange):
+        """Solve the NLP with the current exchange points, warm-started from the last round.
+
+        Returns:
+            (x, multipliers for the next round, the terminal function, IPOPT's status, cost).
+        """
+        nrow = len(PATH_CONSTRAINTS)
+        # Pad the exchange points to a multiple of _SLOTS (building a solver costs more than
+        # solving it, so few sizes are built) with the node of most slack, whose duplicate
+        # rows cannot make the constraints degenerate.
+        slots = 0 if not extras else -(-len(extras) // _SLOTS) * _SLOTS
+        pad = [self._slackest_node(x0)] * (slots - len(extras))
+        solver, lbg, ubg, terminal, nbase_rows = self._solver(kind, slots, exchange > 0)
+        args = {"x0": x0, "lbx": lbx, "ubx": ubx, "lbg": lbg, "ubg": ubg,
+                "p": np.concatenate([[step_length], extras, pad])}
+        if multipliers is not None:
+            (old_base, old_extra, old_tail), lam_x = multipliers
+            new_extra = np.zeros(slots * nrow)
+            new_extra[: old_extra.size] = old_extra
+            args["lam_g0"] = np.concatenate([old_base, new_extra, old_tail])
+            args["lam_x0"] = lam_x
+        sol = solver(**args)
+        stats = solver.stats()
+        status = stats["return_status"]
+        if not stats["success"]:
+            raise OptimisationError(f"IPOPT returned {status} after {stats['iter_count']} iterations "
+                                    f"({kind}, exchange round {exchange})")
+        lg = np.array(sol["lam_g"]).ravel()
+        n_real = len(extras) * nrow
+        lam_g = (lg[:nbase_rows], lg[nbase_rows: nbase_rows + n_real], lg[nbase_rows + slots * nrow:])
+        return (np.array(sol["x"]).ravel(), (lam_g, np.array(sol["lam_x"]).ravel()), terminal, status,
+                float(sol["f"]))
+
+    def _new_exchange_points(self, peaks: list[float], peak_values: np.ndarray, extras: list[float]) -> list[float]:
+        """The violated peaks, each with a small cluster around it, not enforced yet."""
+        # The peak still drifts as the solution changes, and the cluster keeps it pinned.
+        known = set(extras) | set(self.base_points)
+        h = self.check_points[1] - self.check_points[0]
+        return sorted({float(np.clip(s + d, 0.0, 1.0)) for s, v in zip(peaks, peak_values, strict=True)
+                       if v > self.config.tol for d in (0.0, -h / 8, h / 8, -h / 64, h / 64)} - known)
+
+    def _gait(self, kind, step_length, x, terminal, status, cost, rows, extras, peaks, exchanges) -> Gait:
+        """The ``Gait`` of a converged solution, with its active constraints and worst violation."""
+        C, T = self._unpack(x)
+        ineq, _, record = (np.array(v).ravel() for v in terminal(x, step_length))
         vel_end, Lam = record[:2], record[2:4]
         enforced = np.concatenate([self.base_points, extras])
         all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
-        active = [n for n, v in zip(_Constraints.PATH, slack, strict=True) if v > -ACTIVE_SLACK]
-        active += [n for n, v in zip(ineq_names, ineq, strict=True) if v > -ACTIVE_SLACK]
+        names = self._terminal_names()
+        active = [n for n, v in zip(PATH_CONSTRAINTS, slack, strict=True) if v > -ACTIVE_SLACK]
+        active += [n for n, v in zip(names, ineq, strict=True) if v > -ACTIVE_SLACK]
         violation = float(max(slack.max(), ineq.max()))
-        if violation > cfg.tol:
+        if violation > self.config.tol:
             raise OptimisationError(f"the optimum violates a constraint by {violation:.3g} ({kind})")
         coefficients = C / T ** np.arange(NCOEF)  # powers of s -> powers of t
-        L = cfg.speed * T if kind == "preferred" else step_length
-        return Gait(coefficients=coefficients, duration=T, step_length=float(L), cost=float(sol["f"]),
+        L = self.config.speed * T if kind == "preferred" else step_length
+        return Gait(coefficients=coefficients, duration=T, step_length=float(L), cost=cost,
                     max_violation=violation, solve_seconds=0.0, active=tuple(active), status=status,
                     touchdown_velocity=(float(vel_end[0]), float(vel_end[1])),
-                    impulse=(float(Lam[0]), float(Lam[1])), exchanges=exchange,
+                    impulse=(float(Lam[0]), float(Lam[1])), exchanges=exchanges,
                     enforced_points=len(enforced))
 
     def _refined_peaks(self, C: np.ndarray, T: float, rows: np.ndarray,
@@ -473,66 +417,3 @@ class GaitOptimiser:
         return float(interior[np.argmin(self.path_rows(C, T, interior).max(axis=1))])
 
 
-def _replace(gait: Gait, **changes) -> Gait:
-    from dataclasses import replace
-
-    return replace(gait, **changes)
-
-
-def _scaled_start(gait: Gait, duration: float) -> np.ndarray:
-    """A gait's path in powers of s, as an initial guess for another duration."""
-    del duration
-    return gait.coefficients * gait.duration ** np.arange(NCOEF)
-
-
-def optimize_preferred(biped: Biped, config: GaitConfig = DEFAULT.gait,
-                       optimiser: GaitOptimiser | None = None) -> Gait:
-    """The preferred motion: free duration T at average speed ``config.speed``, L = speed T.
-
-    Tries a few deterministic initial durations and keeps the cheapest converged gait.
-
-    Returns:
-        The gait with p1* = ``step_length`` [m] and T* = ``duration`` [s].
-
-    Raises:
-        OptimisationError: no start converged to a gait meeting every constraint.
-    """
-    opt = optimiser or GaitOptimiser(biped, config)
-    starts = [opt.initial_coefficients(config.speed * T, T) for T in _PREFERRED_STARTS]
-    # The durations of the starts enter through x0's T; solve each with its own.
-    t0 = time.perf_counter()
-    best, failures = None, []
-    for T0, C0 in zip(_PREFERRED_STARTS, starts, strict=True):
-        try:
-            gait = opt._solve_one("preferred", config.speed * T0, T0, C0)
-        except OptimisationError as exc:
-            failures.append(f"start T = {T0} s: {exc}")
-            continue
-        if best is None or gait.cost < best.cost - 1e-9:
-            best = gait
-    if best is None:
-        raise OptimisationError("the preferred gait did not converge from any start: " + " | ".join(failures)
-                                + ". Try more n_nodes or looser GaitConfig constraints.")
-    return _replace(best, solve_seconds=time.perf_counter() - t0)
-
-
-def optimize_fixed(biped: Biped, step_length: float, duration: float, config: GaitConfig = DEFAULT.gait,
-                   init: Gait | None = None, optimiser: GaitOptimiser | None = None) -> Gait:
-    """An optimal step of given length [m] and duration [s] (the eight gaits of section 4.2).
-
-    Args:
-        init: a gait whose path seeds the NLP (e.g. the neighbouring step length's); the
-            deterministic symmetric guess is tried as well and the cheaper result kept.
-
-    Raises:
-        ParameterError: non-physical step length or duration.
-        OptimisationError: no start converged to a gait meeting every constraint.
-    """
-    if not (np.isfinite(step_length) and 0.0 < step_length < 2.0):
-        raise ParameterError(f"step length {step_length} m must be in (0, 2) m")
-    if not (np.isfinite(duration) and _DURATION_BOUNDS[0] <= duration <= _DURATION_BOUNDS[1]):
-        raise ParameterError(f"duration {duration} s must be in [{_DURATION_BOUNDS[0]}, {_DURATION_BOUNDS[1]}] s")
-    opt = optimiser or GaitOptimiser(biped, config)
-    starts = [] if init is None else [_scaled_start(init, duration)]
-    starts.append(opt.initial_coefficients(step_length, duration))
-    return opt.solve("fixed", step_length, duration, starts)

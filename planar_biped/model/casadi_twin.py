@@ -22,8 +22,8 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 
-from .errors import RobotModelError
-from .impact import RELABEL_VELOCITY
+from ..errors import RobotModelError
+from .impact import BASE_PITCH, IMPACT_KEEP, relabel_velocities, solve_impact_kkt
 
 _TOL = 1e-12
 _KINDS = {"JointModelPX": "PX", "JointModelPZ": "PZ", "JointModelRY": "RY"}
@@ -284,15 +284,13 @@ class StanceFunctions:
         self.nb = nb
         self.sign = np.asarray(stance_sign, dtype=float)
         pitch = [el.iv for el in tree.elements if el.iv < nb and el.kind == "RY"]
-        if len(pitch) != 1:
-            raise RobotModelError("the stance model's base must have exactly one rotation (its pitch)")
+        if pitch != [BASE_PITCH]:
+            raise RobotModelError("the stance model's base must have exactly one rotation, its pitch, "
+                                  f"at velocity index {BASE_PITCH}")
         #: Index of the freed stance foot's pitch in the stance model's velocity.
-        self.base_pitch = pitch[0]
-        #: The velocity entries the impact law solves for.  The stance foot is massless, so
-        #: its pitch rate relative to the shank is undetermined by (6) (M is singular along
-        #: "foot spins about the ankle"); it is pinned to zero and the matching row, a
-        #: combination of the others, dropped.
-        self.impact_keep = [i for i in range(model.nv) if i != self.base_pitch]
+        self.base_pitch = BASE_PITCH
+        #: The velocity entries the impact law solves for (``impact.IMPACT_KEEP``).
+        self.impact_keep = [int(i) for i in IMPACT_KEEP]
 
     def impact(self, q1: np.ndarray, dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The impact law (6) solved numerically on these expressions (for checks and seeds).
@@ -302,19 +300,11 @@ class StanceFunctions:
             lift-off velocity (vx, vz) of the old stance ankle [m/s]).
         """
         M, J, J_lift = (np.array(m) for m in self.impact_terms(q1))
-        k = self.impact_keep
-        n = len(k)
         v_minus = np.concatenate([np.zeros(self.nb), self.sign * np.asarray(dq1, dtype=float)])
-        kkt = np.zeros((n + 2, n + 2))
-        kkt[:n, :n] = M[np.ix_(k, k)]
-        kkt[:n, n:] = -J[:, k].T
-        kkt[n:, :n] = J[:, k]
-        sol = np.linalg.solve(kkt, np.concatenate([(M @ v_minus)[k], np.zeros(2)]))
-        v_plus = np.zeros(M.shape[0])
-        v_plus[k] = sol[:n]
-        return v_plus, sol[n:], J_lift @ v_plus
+        v_plus, impulse = solve_impact_kkt(M, J, v_minus)
+        return v_plus, impulse, J_lift @ v_plus
 
     def impact_velocity(self, q1: np.ndarray, dq1: np.ndarray) -> np.ndarray:
         """Post-impact velocities [rad/s], relabelled (the landed foot is the new stance)."""
         v_plus, _, _ = self.impact(q1, dq1)
-        return RELABEL_VELOCITY @ np.concatenate([[v_plus[self.base_pitch]], v_plus[self.nb:]])
+        return relabel_velocities(v_plus)

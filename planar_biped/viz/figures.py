@@ -17,10 +17,12 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from .config import DEFAULT, Config  # noqa: E402
-from .errors import ParameterError  # noqa: E402
-from .family import Family  # noqa: E402
-from .model import Q1_NAMES, Biped, other_side  # noqa: E402
+from ..config import DEFAULT, Config  # noqa: E402
+from ..errors import ParameterError  # noqa: E402
+from ..experiments.analysis import commanded, tracking_error  # noqa: E402
+from ..model.biped import Biped  # noqa: E402
+from ..model.coordinates import Q1_NAMES, other_side  # noqa: E402
+from ..reference.family import Family  # noqa: E402
 
 _JOINT_LABELS = ("stance ankle", "stance knee", "stance hip", "swing hip", "swing knee")
 
@@ -182,7 +184,6 @@ def _experiment_panels(biped: Biped, family: Family, log, title: str, config: Co
         ``axes`` = (CoP [m], p1 [m], p2_dot [-], tracking error [rad]), sharing the time axis [s].
         Legends are left to the caller, which may still add artists.
     """
-    from .experiments import commanded, tracking_error
 
     fig, axes = plt.subplots(4, 1, figsize=(8, 9.2), sharex=True,
                              gridspec_kw={"height_ratios": [1.25, 1, 1, 1.1]})
@@ -283,7 +284,6 @@ def figure_push(biped: Biped, family: Family, result, path: str | Path, config: 
     matplotlib.figure.Figure
         The figure, already saved and closed.
     """
-    from .experiments import tracking_error
 
     log = _check_log(result, "the push result")
     verdict = "recovered" if result.recovered else f"NOT recovered ({result.reason})"
@@ -323,7 +323,6 @@ def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=
     matplotlib.figure.Figure
         The figure, already saved and closed.
     """
-    from .experiments import tracking_error
 
     log = _check_log(result, "the hole result")
     if title is None:

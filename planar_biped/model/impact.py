@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .model import NQ1, StanceModel, check_vector, relabel_positions, symmetrise
+from .coordinates import NQ1, SWING_ANKLE_ROW, check_vector, swing_ankle_angle
+from .stance import StanceModel, symmetrise
 
 # Absolute pitch of [stance shank, stance thigh, trunk, swing thigh, swing shank] from the
 # stance model's coordinates [base pitch, q'_1..q'_5] (signs already flipped on the stance leg).
@@ -39,9 +40,58 @@ _RELABEL = np.array([
     [1, -1, 0, 0, 0],
 ], dtype=float)
 #: Stance-model velocity components kept in the impact solve: all but the base (foot) pitch.
-_KEEP = np.array([0, 1, 3, 4, 5, 6, 7])
+#: The massless stance foot can spin about its ankle without moving any mass, so M is
+#: singular along that direction and so is the KKT matrix of (6); the foot is slaved flat
+#: after the impact, so its pitch is pinned and the matching row, a combination of the
+#: others, dropped.
+IMPACT_KEEP = np.array([0, 1, 3, 4, 5, 6, 7])
+#: Index of the freed stance foot's pitch in the stance model's velocity.
+BASE_PITCH = 2
 #: Linear map from (base pitch rate, stance-model joint rates) to the relabelled q1 rates.
 RELABEL_VELOCITY = _RELABEL @ _ABSOLUTE
+#: Relabelling of the legs at impact as a matrix: q1 after = RELABEL_POSITION @ q1 before.
+RELABEL_POSITION = np.array([SWING_ANKLE_ROW, [0, 0, 0, 0, 1], [0, 0, 0, 1, 0], [0, 0, 1, 0, 0],
+                             [0, 1, 0, 0, 0]], dtype=float)
+
+
+def relabel_positions(q1: np.ndarray) -> np.ndarray:
+    """Swap the roles of the legs at an impact: the landed swing foot becomes the stance.
+
+    Both feet are flat, so the new stance ankle is the old swing ankle. The map is an
+    involution: relabelling twice is the identity.
+    """
+    return np.array([swing_ankle_angle(q1), q1[4], q1[3], q1[2], q1[1]])
+
+
+def relabel_velocities(v_plus: np.ndarray) -> np.ndarray:
+    """Relabelled q1 rates [rad/s] from the freed stance model's post-impact velocity (base first)."""
+    return RELABEL_VELOCITY @ np.concatenate([[v_plus[BASE_PITCH]], v_plus[3:]])
+
+
+def solve_impact_kkt(M: np.ndarray, J: np.ndarray, v_minus: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Solve (6), M (v+ - v-) = J^T Lambda with J v+ = 0, with the foot pitch pinned.
+
+    Args:
+        M: mass matrix of the freed stance model (8x8, symmetric).
+        J: (x, z) Jacobian of the landing ankle (2x8).
+        v_minus: pre-impact velocity (8,), the base at rest.
+
+    Returns:
+        (v+ (8,), its base pitch rate 0; Lambda (x, z) [N s]).
+    """
+    keep = IMPACT_KEEP
+    n = len(keep)
+    Mk = M[np.ix_(keep, keep)]
+    Jk = J[:, keep]
+    kkt = np.zeros((n + 2, n + 2))
+    kkt[:n, :n] = Mk
+    kkt[:n, n:] = -Jk.T
+    kkt[n:, :n] = Jk
+    rhs = np.concatenate([Mk @ v_minus[keep], np.zeros(2)])
+    sol = np.linalg.solve(kkt, rhs)
+    v_plus = np.zeros_like(v_minus)
+    v_plus[keep] = sol[:n]
+    return v_plus, sol[n:]
 
 
 @dataclass(frozen=True)
@@ -86,30 +136,16 @@ def impact_solve(stance: StanceModel, q1: np.ndarray,
         (base first), the impulse [N s] and the mass matrix.
     """
     model, data = stance.floating, stance.data
-    stance._set(q1, dq1)
-    q = stance._q
-    v_minus = stance._v.copy()
+    stance.set_state(q1, dq1)
+    q = stance.q
+    v_minus = stance.v.copy()
     v_minus[:3] = 0.0  # the stance foot was still
     M = symmetrise(pin.crba(model, data, q))
     pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacement(model, data, stance._swing_ankle)
-    J = pin.getFrameJacobian(model, data, stance._swing_ankle, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
-    # The massless stance foot can spin about its ankle without moving any mass, so M is
-    # singular along that direction and so is the KKT matrix.  The foot is slaved flat
-    # after the impact, so pin its pitch (drop the base pitch) and solve for the rest.
-    keep = _KEEP
-    Mk = M[np.ix_(keep, keep)]
-    Jk = J[:, keep]
-    n = len(keep)
-    kkt = np.zeros((n + 2, n + 2))
-    kkt[:n, :n] = Mk
-    kkt[:n, n:] = -Jk.T
-    kkt[n:, :n] = Jk
-    rhs = np.concatenate([Mk @ v_minus[keep], np.zeros(2)])
-    sol = np.linalg.solve(kkt, rhs)
-    v_plus = np.zeros_like(v_minus)
-    v_plus[keep] = sol[:n]
-    return v_minus, v_plus, sol[n:], M
+    pin.updateFramePlacement(model, data, stance.swing_ankle_frame)
+    J = pin.getFrameJacobian(model, data, stance.swing_ankle_frame, pin.LOCAL_WORLD_ALIGNED)[[0, 2], :]
+    v_plus, impulse = solve_impact_kkt(M, J, v_minus)
+    return v_minus, v_plus, impulse, M
 
 
 def impact(stance: StanceModel, q1, dq1) -> ImpactResult:
@@ -129,9 +165,9 @@ def impact(stance: StanceModel, q1, dq1) -> ImpactResult:
     model, data = stance.floating, stance.data
     energy_loss = 0.5 * (v_minus @ M @ v_minus - v_plus @ M @ v_plus)
     # The old stance foot, slaved flat from now on, moves with its ankle.
-    pin.forwardKinematics(model, data, stance._q, v_plus)
-    liftoff = pin.getFrameVelocity(model, data, stance._stance_ankle, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
+    pin.forwardKinematics(model, data, stance.q, v_plus)
+    liftoff = pin.getFrameVelocity(model, data, stance.stance_ankle_frame, pin.LOCAL_WORLD_ALIGNED).linear[[0, 2]]
     step = stance.swing_foot(q1, dq1)[0][0]
-    dq1_new = RELABEL_VELOCITY @ np.concatenate([[v_plus[2]], v_plus[3:]])
+    dq1_new = relabel_velocities(v_plus)
     return ImpactResult(q1=relabel_positions(q1), dq1=dq1_new, impulse=impulse, liftoff_velocity=liftoff,
                         step=float(step), energy_loss=float(energy_loss))

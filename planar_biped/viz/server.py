@@ -6,20 +6,26 @@ socket binds to ``tcp://127.0.0.1`` but whose tornado web server calls
 could watch (and, through the websocket, talk to) the viewer.  The bridge has no option
 for the web address, so this module subclasses it and pins ``listen`` to 127.0.0.1.
 
-Run as ``python -m planar_biped.meshcat_server --parent PID``; it prints ``zmq_url=...`` and
+Run as ``python -m planar_biped.viz.server --parent PID``; it prints ``zmq_url=...`` and
 ``web_url=...`` (the lines ``meshcat.servers.zmqserver`` prints) and serves until it gets
 SIGTERM/SIGINT or its parent process dies (so a killed client leaves no orphan).
-``planar_biped.viz.LocalServer`` starts, talks to and stops it.
+``LocalServer`` starts, talks to and stops it from the client's side.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import ctypes
+import io
 import os
+import select
 import signal
+import subprocess
 import sys
+from pathlib import Path
 
+import meshcat
 import tornado.ioloop
 import tornado.web
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
@@ -65,6 +71,74 @@ def _die_with_parent(parent: int) -> None:
             tornado.ioloop.IOLoop.current().stop()
 
     tornado.ioloop.PeriodicCallback(check, _PARENT_POLL_MS).start()
+
+
+class LocalServer:
+    """A meshcat server on 127.0.0.1 (this module, run as a child process) and a client connected to it.
+
+    Use as a context manager, or call ``close()``: the server process is stopped on close,
+    on Ctrl-C in the caller (the finally clause / ``with`` exit) and, should the caller be
+    killed outright, by the server itself when it sees its parent die.
+
+    Args:
+        timeout: seconds to wait for the server to report its URLs.
+    """
+
+    def __init__(self, timeout: float = 20.0):
+        env = dict(os.environ)
+        # The child must import this very package, installed or not.
+        env["PYTHONPATH"] = os.pathsep.join([str(Path(__file__).resolve().parents[2]), env.get("PYTHONPATH", "")])
+        self.process = subprocess.Popen(
+            [sys.executable, "-u", "-m", "planar_biped.viz.server", "--parent", str(os.getpid())],
+            # Unbuffered: select() sees the pipe, not Python's buffer, so no line may hide in one.
+            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, env=env, bufsize=0)
+        try:
+            urls = self._read_urls(timeout)
+            self.zmq_url, self.web_url = urls["zmq_url"], urls["web_url"]
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; callers decide
+                self.visualizer = meshcat.Visualizer(zmq_url=self.zmq_url)
+        except BaseException:
+            self._stop()
+            raise
+
+    def _read_urls(self, timeout: float) -> dict[str, str]:
+        urls: dict[str, str] = {}
+        assert self.process.stdout is not None
+        while len(urls) < 2:
+            ready, _, _ = select.select([self.process.stdout], [], [], timeout)
+            line = self.process.stdout.readline().decode() if ready else ""
+            if not line:
+                raise RuntimeError(f"the meshcat server did not start (exit code {self.process.poll()})")
+            key, _, value = line.strip().partition("=")
+            if key in ("zmq_url", "web_url"):
+                urls[key] = value
+        return urls
+
+    def _stop(self) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+        if self.process.stdout is not None:
+            self.process.stdout.close()
+
+    def close(self) -> None:
+        """Disconnect and stop the server (idempotent)."""
+        window = getattr(getattr(self, "visualizer", None), "window", None)
+        if window is not None:
+            window.zmq_socket.close(linger=0)
+        self._stop()
+
+    def __enter__(self) -> LocalServer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,0 +1,141 @@
+"""The per-tick QP (17) on p_ddot: build it once, update and solve it every tick (ProxSuite).
+
+min ||x - x_ref||^2  s.t.  C x <= d              (17), the rows C, d being (15)
+
+x are the free components of p_ddot, x_ref the regulation (16). ``AccelerationQP`` builds
+one ``proxsuite.proxqp.dense.QP`` and a slack twin once, then updates and warm-starts them
+every tick; every solution's status *and* finiteness is checked before it is used.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import NamedTuple
+
+import numpy as np
+from proxsuite import proxqp
+
+_INF = 1e20
+
+
+class QPStatus(IntEnum):
+    """How a tick's p_ddot was chosen (logged per tick as an integer)."""
+
+    #: No QP at all (strategy 'none': pure tracking).
+    NONE = 0
+    #: (17) solved: the commanded u and wrench satisfy (15).
+    SOLVED = 1
+    #: (17) infeasible: the least-violating p_ddot of the slack QP was taken.
+    RELAXED = 2
+
+
+class QPResult(NamedTuple):
+    """Outcome of one solve of (17).
+
+    Attributes:
+        x: chosen free components of p_ddot [m/s^2, 1/s].
+        status: ``QPStatus.SOLVED`` or ``QPStatus.RELAXED``.
+        iterations: ProxSuite iterations (both attempts when the warm start was retried cold).
+        violation: largest violation of the QP's rows by x (0 when solved) [N or N m].
+    """
+
+    x: np.ndarray
+    status: QPStatus
+    iterations: int
+    violation: float
+
+
+class AccelerationQP:
+    """min ||x - x_ref||^2 s.t. C x <= d (17), built once, updated every tick.
+
+    A slack twin, min ||s||^2 + eps ||x - x_ref||^2 s.t. C x - s <= d, s >= 0, is built
+    once too and used only when (17) is infeasible: it returns the least-violating x.
+
+    Args:
+        n: number of free components of p_ddot (1 or 2).
+        n_in: number of rows of C.
+    """
+
+    #: ProxSuite absolute tolerance on the KKT residuals; solutions stay within ~1e-8 of the exact one.
+    EPS = 1e-9
+    #: Largest accepted violation of a row of (15) by a solution [N or N m].
+    PRIMAL_TOL = 1e-7
+    #: Weight of the regulation in the slack problem, small so violations dominate.
+    SLACK_REG = 1e-6
+
+    def __init__(self, n: int, n_in: int):
+        self.n, self.n_in = n, n_in
+        self.qp = proxqp.dense.QP(n, 0, n_in)
+        self._configure(self.qp)
+        self._first = True
+        m = n + n_in
+        self.slack = proxqp.dense.QP(m, 0, 2 * n_in)
+        self._configure(self.slack)
+        self._H_slack = np.diag(np.concatenate([np.full(n, self.SLACK_REG), np.ones(n_in)]))
+        self._C_slack = np.zeros((2 * n_in, m))
+        self._C_slack[:n_in, n:] = -np.eye(n_in)
+        self._C_slack[n_in:, n:] = -np.eye(n_in)
+        self._d_slack = np.zeros(2 * n_in)
+        self._slack_first = True
+        self._lower = np.full(n_in, -_INF)
+
+    def _configure(self, qp: proxqp.dense.QP) -> None:
+        qp.settings.eps_abs = self.EPS
+        qp.settings.eps_rel = 0.0
+        # The KKT residuals alone let x sit slightly inside an active row (complementarity
+        # unchecked); the duality gap closes that.
+        qp.settings.check_duality_gap = True
+        qp.settings.eps_duality_gap_abs = self.EPS
+        qp.settings.eps_duality_gap_rel = 0.0
+        qp.settings.max_iter = 100
+        qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+        qp.settings.verbose = False
+
+    def solve(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
+        """Solve (17) for this tick's rows; never raises on infeasibility (see ``QPResult.status``)."""
+        g = -x_ref
+        if self._first:
+            self.qp.init(np.eye(self.n), g, None, None, C, self._lower, d)
+            self._first = False
+        else:
+            self.qp.update(g=g, C=C, u=d, update_preconditioner=False)
+        self.qp.solve()
+        if not self._accept(C, d):
+            # Warm starts from a very different active set can stall ProxSuite (seen: 7906
+            # iterations on a QP with no active row); a cold start solves those in a few.
+            self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.qp.solve()
+            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            if not self._accept(C, d):
+                return self._least_violating(x_ref, C, d)
+        res = self.qp.results
+        return QPResult(res.x.copy(), QPStatus.SOLVED, int(res.info.iter), 0.0)
+
+    def _accept(self, C: np.ndarray, d: np.ndarray) -> bool:
+        # ProxSuite's own primal residual is max(C x - d)_+ here (no equality rows).
+        info = self.qp.results.info
+        return info.status == proxqp.PROXQP_SOLVED and info.pri_res <= self.PRIMAL_TOL
+
+    def _least_violating(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
+        n = self.n
+        g = np.concatenate([-self.SLACK_REG * x_ref, np.zeros(self.n_in)])
+        self._C_slack[: self.n_in, :n] = C
+        self._d_slack[: self.n_in] = d
+        lower = np.full(2 * self.n_in, -_INF)
+        if self._slack_first:
+            self.slack.init(self._H_slack, g, None, None, self._C_slack, lower, self._d_slack)
+            self._slack_first = False
+        else:
+            self.slack.update(g=g, C=self._C_slack, u=self._d_slack, update_preconditioner=False)
+        self.slack.solve()
+        res = self.slack.results
+        x = res.x[:n].copy()
+        return QPResult(x, QPStatus.RELAXED, int(res.info.iter), float(np.max(C @ x - d, initial=0.0)))
+
+    def kkt_residual(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> dict[str, float]:
+        """KKT residuals of the last solution of (17): stationarity, feasibility, sign, complementarity."""
+        x, z = self.qp.results.x, self.qp.results.z
+        return {"stationarity": float(np.max(np.abs(x - x_ref + C.T @ z))),
+                "primal": float(np.max(C @ x - d, initial=0.0)),
+                "dual_sign": float(max(0.0, -np.min(z))),
+                "complementarity": float(np.max(np.abs(z * (C @ x - d))))}

@@ -1,0 +1,102 @@
+"""One experiment run: build the controller and the plant, run the closed loop, collect touchdowns.
+
+Every protocol (walk, push, hole, sweeps) goes through ``run_closed_loop``. Its two
+seams let a user swap parts without private code:
+
+* ``controller_factory(biped, family, strategy, config) -> controller``: any controller
+  with ``torque``/``on_impact`` (``sim.loop.Controller``); the default is the paper's
+  ``AdaptiveController``. The commanded verdict also reads its ``info()``
+  (``control.TickInfo``), ``p`` and ``dp``.
+* ``plant``: any ``sim.plant.Plant``; the default is the built-in ``RigidPlant``. Plants are
+  also known by name (``PLANTS``), so that picklable trial specs can name their engine.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from ..config import Config
+from ..control.controller import AdaptiveController
+from ..errors import ParameterError
+from ..model.biped import Biped
+from ..model.state import State
+from ..reference.protocol import ReferenceFamily
+from ..sim.loop import Controller, StopRule, simulate
+from ..sim.plant import Plant
+from ..sim.rigid import RigidPlant
+from ..sim.types import Push, SimLog, Touchdown
+from .analysis import initial_state
+
+#: Builds the controller of a run from (biped, family, strategy, config).
+ControllerFactory = Callable[[Biped, ReferenceFamily, str, Config], Controller]
+#: Builds a plant from (biped, config).
+PlantFactory = Callable[[Biped, Config], Plant]
+
+
+def adaptive_controller(biped: Biped, family: ReferenceFamily, strategy: str, config: Config) -> AdaptiveController:
+    """The paper's controller (13)-(17) with ``config.control`` gains, at ``config.sim.dt``."""
+    return AdaptiveController(biped, family, strategy, config.control, config.sim.dt)
+
+
+def rigid_plant(biped: Biped, config: Config) -> RigidPlant:
+    """The built-in plant at ``config.sim``."""
+    return RigidPlant(biped, config.sim)
+
+
+#: Plants by engine name.
+PLANTS: dict[str, PlantFactory] = {"rigid": rigid_plant}
+
+
+def make_plant(engine: str, biped: Biped, config: Config) -> Plant:
+    """The plant of engine ``engine`` (one of ``PLANTS``).
+
+    Raises:
+        ParameterError: an unknown engine.
+    """
+    if engine not in PLANTS:
+        raise ParameterError(f"unknown engine {engine!r}: choose one of {', '.join(PLANTS)}")
+    return PLANTS[engine](biped, config)
+
+
+@dataclass
+class Run:
+    """A finished closed-loop run.
+
+    Attributes:
+        log: the simulation log.
+        controller: the controller, in its final state.
+        touchdowns: every touchdown, with the relabelled state right after it.
+    """
+
+    log: SimLog
+    controller: Controller
+    touchdowns: list[tuple[Touchdown, State]]
+
+
+def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config: Config, duration: float,
+                    pushes: Sequence[Push] = (), stop: Callable[[Controller, float, int], bool] | None = None,
+                    on_touchdown: Callable[[Controller, Touchdown, int], None] | None = None,
+                    stop_on_fall: bool = False, controller_factory: ControllerFactory | None = None,
+                    plant: Plant | None = None) -> Run:
+    """Walk from the preferred gait's initial state under ``strategy`` for at most ``duration`` [s].
+
+    Args:
+        stop: called after every period and touchdown with (controller, t, touchdowns so far).
+        on_touchdown: called after the controller has handled a touchdown.
+        controller_factory: builds the controller (default ``adaptive_controller``).
+        plant: the physics engine (default the built-in ``RigidPlant``).
+    """
+    controller = (controller_factory or adaptive_controller)(biped, family, strategy, config)
+    plant = plant if plant is not None else rigid_plant(biped, config)
+    touchdowns: list[tuple[Touchdown, State]] = []
+
+    def touched(td: Touchdown, state: State, n: int) -> None:
+        touchdowns.append((td, state))
+        if on_touchdown is not None:
+            on_touchdown(controller, td, n)
+
+    stop_rule: StopRule | None = (lambda t, n: stop(controller, t, n)) if stop else None
+    log = simulate(biped, plant, controller, initial_state(family), duration, pushes,
+                   stop_on_fall=stop_on_fall, stop=stop_rule, on_touchdown=touched)
+    return Run(log, controller, touchdowns)

@@ -1,0 +1,245 @@
+"""The maximum recoverable push per strategy (section 5.1), its trials run through any executor.
+
+The search (``docs/protocols.md``): scan the force upward on a ``PushProtocol.grid`` grid to
+the first failure, try ``lookahead`` grid forces beyond it (a recovery there is reported as
+non-monotone), then bisect between the last success and the first failure to
+``PushProtocol.resolution``. Trials are plain picklable ``TrialSpec`` objects, so any
+``concurrent.futures.Executor`` (a process pool, a Dask client...) can run them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Generator, Iterable
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import NamedTuple
+
+from ..config import DEFAULT, Config
+from ..control.controller import STRATEGIES, check_strategy
+from ..errors import ParameterError
+from ..robots import BIPED7_FAMILY, BIPED7_URDF
+from .closed_loop import make_plant
+from .push import check_push_args, push_run
+from .setup import load_setup
+
+#: The paper's maximum recoverable pushes (section 5.1) [N].
+PAPER_MAX_PUSH = {"none": 55.0, "p1": 235.0, "p2": 450.0, "both": 750.0}
+#: Above this force the search gives up bracketing the maximum [N].
+_FORCE_CEILING = 1e5
+
+
+@dataclass(frozen=True)
+class TrialSpec:
+    """One push trial, picklable so that any executor can run it.
+
+    Attributes:
+        force: push magnitude [N].
+        strategy: the controller's strategy.
+        direction: 'forward', 'backward' or an angle from forward [deg].
+        phase: start of the push as a fraction of T* into the step [-].
+        duration: push duration [s].
+        config: every setting.
+        urdf, family_path: the robot and its family, loaded once per worker.
+        engine: the plant's name (``closed_loop.PLANTS``).
+    """
+
+    force: float
+    strategy: str
+    direction: str | float
+    phase: float
+    duration: float
+    config: Config
+    urdf: str
+    family_path: str
+    engine: str = "rigid"
+
+
+class Trial(NamedTuple):
+    """One push trial's outcome.
+
+    Attributes:
+        force: push magnitude [N].
+        recovered: the commanded verdict (``docs/protocols.md``).
+        reason: why not, or 'recovered'.
+        physical_violation: worst violation of (11) by the simulated wrench, push included [N or N m].
+    """
+
+    force: float
+    recovered: bool
+    reason: str
+    physical_violation: float
+
+
+def run_trial(spec: TrialSpec) -> Trial:
+    """Run one trial in this process (or a worker)."""
+    biped, family = load_setup(spec.urdf, spec.family_path, spec.config)
+    res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
+                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config))
+    return Trial(res.force, res.recovered, res.reason, res.physical_violation)
+
+
+@dataclass
+class MaxPush:
+    """Largest recoverable push of one strategy.
+
+    Attributes:
+        strategy: the strategy.
+        max_push_N: largest recovered force [N] (``PushProtocol.resolution``).
+        impulse_Ns: the same as an impulse [N s].
+        first_failure_N: smallest grid force that failed [N].
+        failure_reason: why it failed.
+        non_monotone: grid forces above the first failure that recover again [N].
+        trials: every trial, in the order run.
+    """
+
+    strategy: str
+    max_push_N: float
+    impulse_Ns: float
+    first_failure_N: float
+    failure_reason: str
+    non_monotone: list[float]
+    trials: list[Trial]
+
+    @property
+    def physical_violation(self) -> float:
+        """The physical check at the maximum push: how far the simulated wrench left (11)."""
+        return next(t.physical_violation for t in self.trials if t.force == self.max_push_N)
+
+
+#: The search as a coroutine: yields lists of forces [N], receives their trials, returns
+#: (max recovered, first failure, its reason, non-monotone forces, every trial).
+Search = Generator[list[float], list[Trial], tuple[float, float, str, list[float], list[Trial]]]
+
+
+def max_push_search(config: Config, batch: int, lookahead: int) -> Search:
+    """The maximum-push protocol as a coroutine, independent of how the trials are run.
+
+    Args:
+        batch: grid forces tried per round of the upward scan.
+        lookahead: grid forces tried above the first failure.
+
+    Raises:
+        ParameterError: no failure below 100 kN.
+    """
+    proto = config.push
+    grid = proto.grid
+    trials: list[Trial] = []
+    last_ok, failed, reason = 0.0, None, ""
+    k = 1
+    while failed is None:
+        forces = [grid * (k + i) for i in range(batch)]
+        results = yield forces
+        trials += results
+        for trial in results:
+            if failed is None:
+                if trial.recovered:
+                    last_ok = trial.force
+                else:
+                    failed, reason = trial.force, trial.reason
+        k += batch
+        if k * grid > _FORCE_CEILING:
+            raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
+    # Look past the first failure for recoveries (non-monotone behaviour).
+    known = {t.force for t in trials}
+    beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]
+    if beyond:
+        trials += yield beyond
+    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
+    lo, hi = last_ok, failed
+    while hi - lo > proto.resolution:
+        mid = round(0.5 * (lo + hi), 6)
+        (trial,) = yield [mid]
+        trials.append(trial)
+        if trial.recovered:
+            lo = mid
+        else:
+            hi, reason = mid, trial.reason
+    return lo, failed, reason, non_monotone, trials
+
+
+class _Searches:
+    """The searches of several strategies, each turned into trial specs and ``MaxPush`` results."""
+
+    def __init__(self, strategies: list[str], spec: TrialSpec, config: Config, batch: int, lookahead: int):
+        self.spec = spec
+        self.searches = {s: max_push_search(config, batch, lookahead) for s in strategies}
+        self.done: dict[str, MaxPush] = {}
+
+    def advance(self, s: str, results: list[Trial] | None) -> list[TrialSpec] | None:
+        """Feed strategy ``s``'s search its trials; the next specs to run, or None when it is done."""
+        try:
+            forces = next(self.searches[s]) if results is None else self.searches[s].send(results)
+        except StopIteration as stop:
+            best, failed, reason, non_monotone, trials = stop.value
+            self.done[s] = MaxPush(s, best, best * self.spec.duration, failed, reason, non_monotone, trials)
+            return None
+        return [replace(self.spec, force=f, strategy=s) for f in forces]
+
+
+def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = "forward",
+               phase: float | None = None, duration: float | None = None, executor: Executor | None = None,
+               workers: int = 1, config: Config = DEFAULT, urdf: str | Path = BIPED7_URDF,
+               family_path: str | Path = BIPED7_FAMILY, progress: Callable[[int], None] | None = None,
+               lookahead: int = 2, engine: str = "rigid") -> dict[str, MaxPush]:
+    """Maximum recoverable push per strategy, by the protocol of ``docs/protocols.md``.
+
+    Trials of all strategies are interleaved and submitted to ``executor`` (any
+    ``concurrent.futures.Executor``, e.g. a process pool or a distributed one); with no
+    executor they run here, one by one.
+
+    Args:
+        workers: how many grid forces each strategy's upward scan tries at once.
+        progress: called with the number of trials finished, after each batch.
+        lookahead: grid forces tried above the first failure to detect non-monotone results.
+        engine: the plant (``closed_loop.PLANTS``).
+
+    Raises:
+        ParameterError: an unknown strategy or a non-physical push.
+    """
+    strategies = [check_strategy(s) for s in strategies]
+    phase = config.push.phase if phase is None else phase
+    duration = config.push.duration if duration is None else duration
+    check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none")
+    spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(urdf), str(family_path), engine)
+    searches = _Searches(strategies, spec, config, max(1, workers), lookahead)
+    finished = 0
+
+    def report(n: int) -> None:
+        nonlocal finished
+        finished += n
+        if progress is not None:
+            progress(finished)
+
+    if executor is None:
+        _run_here(searches, strategies, report)
+    else:
+        _run_on(executor, searches, strategies, report)
+    return {s: searches.done[s] for s in strategies}
+
+
+def _run_here(searches: _Searches, strategies: list[str], report: Callable[[int], None]) -> None:
+    for s in strategies:
+        jobs = searches.advance(s, None)
+        while jobs is not None:
+            results = [run_trial(j) for j in jobs]
+            report(len(results))
+            jobs = searches.advance(s, results)
+
+
+def _run_on(executor: Executor, searches: _Searches, strategies: list[str], report: Callable[[int], None]) -> None:
+    # Each strategy's next batch is submitted as soon as its previous one is back, so the
+    # executor stays busy while the searches take different numbers of rounds.
+    batches: dict[str, list[Future]] = {}
+    for s in strategies:
+        jobs = searches.advance(s, None)
+        if jobs is not None:
+            batches[s] = [executor.submit(run_trial, j) for j in jobs]
+    while batches:
+        wait([f for fs in batches.values() for f in fs], return_when=FIRST_COMPLETED)
+        for s in [s for s, fs in batches.items() if all(f.done() for f in fs)]:
+            results = [f.result() for f in batches.pop(s)]
+            report(len(results))
+            jobs = searches.advance(s, results)
+            if jobs is not None:
+                batches[s] = [executor.submit(run_trial, j) for j in jobs]

@@ -1,0 +1,112 @@
+"""Saving and loading a reference family (.npz), checked against the robot and the settings.
+
+A family file records the URDF's SHA-256 and every gait and contact setting it was made
+with; loading it for another robot or other settings is an error that says what differs
+and how to regenerate it.
+"""
+
+from __future__ import annotations
+
+import json
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from ..config import DEFAULT, GaitConfig
+from ..errors import FamilyError
+from ..model.biped import Biped
+from ..robots import BIPED7_FAMILY
+from .family import Family
+from .fitting import settings_record
+from .gait import Gait
+
+#: Version of the file layout; files of another version are refused.
+FORMAT_VERSION = 1
+_REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py`."
+
+
+def save_family(family: Family, path: str | Path) -> Path:
+    """Write a versioned .npz: coefficients, the nine gaits, the URDF hash, the settings.
+
+    Returns:
+        The path written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    g = family.gaits
+    np.savez(
+        path,
+        format_version=np.array(FORMAT_VERSION),
+        urdf_sha256=np.array(family.urdf_sha256),
+        settings=np.array(json.dumps(family.settings, sort_keys=True)),
+        coefficients=family.coefficients,
+        p1_star=np.array(family.p1_star), T_star=np.array(family.T_star),
+        p1_domain=np.array(family.domain[0]),
+        gait_coefficients=np.array([x.coefficients for x in g]),
+        gait_step_lengths=np.array([x.step_length for x in g]),
+        gait_durations=np.array([x.duration for x in g]),
+        gait_costs=np.array([x.cost for x in g]),
+        gait_max_violation=np.array([x.max_violation for x in g]),
+        gait_solve_seconds=np.array([x.solve_seconds for x in g]),
+        gait_touchdown_velocity=np.array([x.touchdown_velocity for x in g]),
+        gait_impulse=np.array([x.impulse for x in g]),
+        gait_info=np.array(json.dumps([{"active": list(x.active), "status": x.status} for x in g])),
+        fit_errors=family.fit_errors, fit_velocity_errors=family.fit_velocity_errors,
+    )
+    return path
+
+
+def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
+                config: GaitConfig = DEFAULT.gait) -> Family:
+    """Load a family saved by ``Family.save`` and check it was made for this robot and settings.
+
+    Raises:
+        FamilyError: the file is missing or corrupt, of another format version, made for
+            another URDF (by SHA-256) or with other gait/contact settings.
+    """
+    path = Path(path)
+    biped = biped if biped is not None else Biped()
+    if not path.is_file():
+        raise FamilyError(f"family file {path} not found. {_REGENERATE}")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a truncated zip, a non-npz file...
+        raise FamilyError(f"family file {path} is corrupt ({type(exc).__name__}: {exc}). {_REGENERATE}") from exc
+    try:
+        version = int(data["format_version"])
+        if version != FORMAT_VERSION:
+            raise FamilyError(f"family file {path} has format version {version}, this code reads "
+                              f"{FORMAT_VERSION}. {_REGENERATE}")
+        urdf = str(data["urdf_sha256"])
+        if urdf != biped.urdf_hash():
+            raise FamilyError(f"family file {path} was made for another robot: URDF sha256 {urdf[:12]}... "
+                              f"but {biped.urdf_path} has {biped.urdf_hash()[:12]}.... {_REGENERATE}")
+        saved = json.loads(str(data["settings"]))
+        wanted = settings_record(biped, config)
+        if saved != wanted:
+            diffs = [f"{group}.{key}: file {saved.get(group, {}).get(key)!r} vs now {value!r}"
+                     for group, values in wanted.items() for key, value in values.items()
+                     if saved.get(group, {}).get(key) != value]
+            raise FamilyError(f"family file {path} was made with other settings ({'; '.join(diffs) or 'layout'}). "
+                              f"{_REGENERATE}")
+        info = json.loads(str(data["gait_info"]))
+        gaits = [Gait(coefficients=data["gait_coefficients"][i], duration=float(data["gait_durations"][i]),
+                      step_length=float(data["gait_step_lengths"][i]), cost=float(data["gait_costs"][i]),
+                      max_violation=float(data["gait_max_violation"][i]),
+                      solve_seconds=float(data["gait_solve_seconds"][i]), active=tuple(info[i]["active"]),
+                      status=info[i]["status"],
+                      touchdown_velocity=tuple(float(v) for v in data["gait_touchdown_velocity"][i]),
+                      impulse=tuple(float(v) for v in data["gait_impulse"][i]))
+                 for i in range(len(info))]
+        family = Family(data["coefficients"], float(data["p1_star"]), float(data["T_star"]),
+                        tuple(data["p1_domain"]), gaits, urdf, saved)
+    except FamilyError:
+        raise
+    except (KeyError, ValueError, IndexError, TypeError) as exc:
+        raise FamilyError(f"family file {path} is corrupt or incomplete ({type(exc).__name__}: {exc}). "
+                          f"{_REGENERATE}") from exc
+    if not np.all(np.isfinite(family.coefficients)):
+        raise FamilyError(f"family file {path} holds non-finite coefficients. {_REGENERATE}")
+    return family

@@ -1,0 +1,190 @@
+"""The closed loop: a controller and a plant, one control period at a time, logged.
+
+``simulate`` asks the controller for torques at the start of each period, lets the plant
+hold them for the period (or until a touchdown), tells the controller about touchdowns
+and logs every tick. The tick grid stays k * dt: after a touchdown inside a period the
+controller is asked again at the impact instant for the rest of that period.
+
+``Simulator`` is the shorthand for the built-in plant: ``Simulator(biped, controller).run(state, 1.0)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..config import DEFAULT, SimConfig
+from ..errors import ParameterError
+from ..model.biped import Biped
+from ..model.coordinates import NQ1, check_vector
+from ..model.state import State
+from .plant import Plant
+from .rigid import RigidPlant
+from .types import FALL_KINDS, Event, PlantStep, Push, SimLog, Touchdown
+
+#: Slack on "breaks (11)" for the simulated torques and wrench: round-off only [N, N m].
+VIOLATION_SLACK = 1e-9
+
+
+class Controller(Protocol):
+    """What the closed loop needs from a controller.
+
+    A controller may also have ``info()`` returning a ``NamedTuple`` of numbers and arrays
+    (e.g. ``control.TickInfo``); the loop then logs it every tick, by field name.
+    """
+
+    def torque(self, t: float, state: State) -> np.ndarray:
+        """Joint torques u [N m] to hold over the next control period, from time ``t`` [s]."""
+        ...
+
+    def on_impact(self, t: float, state: State) -> None:
+        """Called right after a touchdown at ``t`` [s], with the relabelled state."""
+        ...
+
+
+class ConstantTorque:
+    """The trivial controller: always the same torques [N m] (zero by default)."""
+
+    def __init__(self, u: np.ndarray | None = None):
+        self.u = np.zeros(NQ1) if u is None else check_vector("u", u, NQ1)
+
+    def torque(self, t: float, state: State) -> np.ndarray:
+        """The constant torques."""
+        return self.u
+
+    def on_impact(self, t: float, state: State) -> None:
+        """Nothing to do."""
+
+
+#: Called after every period and every touchdown with (t [s], touchdowns so far); True ends the run.
+StopRule = Callable[[float, int], bool]
+#: Called after the controller has been told about a touchdown, with (touchdown, the relabelled
+#: state, touchdowns so far).
+TouchdownHook = Callable[[Touchdown, State, int], None]
+
+
+def simulate(biped: Biped, plant: Plant, controller: Controller, state: State, duration: float,
+             pushes: Sequence[Push] = (), stop_on_fall: bool = False, stop: StopRule | None = None,
+             on_touchdown: TouchdownHook | None = None) -> SimLog:
+    """Run ``controller`` on ``plant`` from ``state`` for ``duration`` seconds.
+
+    Args:
+        biped: the robot (its rows of (11) flag the simulated torques and wrench).
+        plant: the physics engine (``plant.Plant``); its ``dt`` is the control period.
+        controller: anything with ``torque(t, state)`` and ``on_impact(t, state)``.
+        state: initial single-support state, at t = 0.
+        duration: simulated time [s].
+        pushes: external forces, unknown to the controller.
+        stop_on_fall: end the run at the first fall or scuff.
+        stop: ends the run when it returns True (e.g. an experiment's verdict is known).
+        on_touchdown: told about each touchdown after the controller.
+
+    Raises:
+        ParameterError: a non-positive duration.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be positive, got {duration}")
+    dt = plant.dt
+    n_ticks = int(round(duration / dt))
+    info = getattr(controller, "info", None)
+    log = _LogBuilder()
+    plant.reset(state, pushes)
+    t, k, n_touchdowns, fallen = 0.0, 0, 0, False
+    torque = controller.torque
+    current = state
+    while k < n_ticks:
+        t_next = (k + 1) * dt
+        u = torque(t, current)
+        step = plant.step(u, t_next)
+        log.add(t, current, u, step, None if info is None else info())
+        fallen = fallen or any(e.kind in FALL_KINDS for e in step.events)
+        current = step.state
+        if step.touchdown is not None:
+            log.events.append(_touchdown_event(step.touchdown))
+        log.events.extend(step.events)
+        if step.touchdown is not None:
+            n_touchdowns += 1
+            controller.on_impact(step.t, current)
+            if on_touchdown is not None:
+                on_touchdown(step.touchdown, current, n_touchdowns)
+            t = step.t
+            if t_next - t <= 1e-12:
+                t, k = t_next, k + 1
+        else:
+            t, k = t_next, k + 1
+        if (fallen and stop_on_fall) or (stop is not None and stop(step.t, n_touchdowns)):
+            break
+    G, g = biped.constraint_rows(0.0)
+    return log.build(current, G, g + VIOLATION_SLACK)
+
+
+def _touchdown_event(td: Touchdown) -> Event:
+    return Event(td.t, "touchdown", {"side": td.side, "step": td.step, "impulse": np.array(td.impulse),
+                                     "energy_loss": td.energy_loss})
+
+
+class _LogBuilder:
+    """Collects one row per hold interval and stacks them into a ``SimLog``."""
+
+    def __init__(self) -> None:
+        self.infos: list[Any] = []
+        self.rows: dict[str, list] = {k: [] for k in ("t", "side", "x_sole", "q1", "dq1", "u", "wrench", "push")}
+        self.events: list[Event] = []
+
+    def add(self, t: float, state: State, u: np.ndarray, step: PlantStep, info: Any) -> None:
+        r = self.rows
+        r["t"].append(t)
+        r["side"].append(state.side)
+        r["x_sole"].append(state.x_sole)
+        r["q1"].append(state.q1)
+        r["dq1"].append(state.dq1)
+        r["u"].append(u)
+        r["wrench"].append(step.wrench)
+        r["push"].append(step.push)
+        if info is not None:
+            self.infos.append(info)
+
+    def build(self, final: State, G: np.ndarray, g: np.ndarray) -> SimLog:
+        a = {key: np.asarray(val) for key, val in self.rows.items()}
+        t = a["t"].astype(float)
+        u, wrench = a["u"].reshape(-1, NQ1).astype(float), a["wrench"].reshape(-1, 3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cop = np.where(wrench[:, 1] > 0, -wrench[:, 2] / wrench[:, 1], np.nan)
+        violation = np.any(np.hstack([u, wrench]) @ G.T > g, axis=1) if len(t) else np.zeros(0, dtype=bool)
+        # One 'violation' event where each stretch of violating ticks starts.
+        starts = np.flatnonzero(violation & ~np.concatenate([[False], violation[:-1]]))
+        events = self.events + [Event(float(t[i]), "violation", {"u": u[i].copy(), "wrench": wrench[i].copy()})
+                                for i in starts]
+        events.sort(key=lambda e: e.t)  # stable: a violation at a tick precedes what the tick led to
+        fields = getattr(self.infos[0], "_fields", ()) if self.infos else ()
+        controller = {key: np.asarray([row[i] for row in self.infos]) for i, key in enumerate(fields)}
+        return SimLog(t=t, side=a["side"].astype(str), x_sole=a["x_sole"].astype(float),
+                      q1=a["q1"].reshape(-1, NQ1), dq1=a["dq1"].reshape(-1, NQ1), u=u,
+                      wrench=wrench, cop=cop, push=a["push"].reshape(-1, 2), violation=violation,
+                      events=events, controller=controller, final=final)
+
+
+class Simulator:
+    """The closed loop on the built-in plant (``rigid.RigidPlant``).
+
+    Args:
+        biped: the robot.
+        controller: anything with ``torque(t, state)`` and ``on_impact(t, state)``.
+        pushes: external forces.
+        config: step size and fall criteria.
+    """
+
+    def __init__(self, biped: Biped, controller: Controller, pushes: Sequence[Push] = (),
+                 config: SimConfig = DEFAULT.sim):
+        self.biped = biped
+        self.controller = controller
+        self.pushes = tuple(pushes)
+        self.plant = RigidPlant(biped, config)
+
+    def run(self, state: State, duration: float, stop_on_fall: bool = False,
+            stop: StopRule | None = None) -> SimLog:
+        """Simulate from ``state`` for ``duration`` seconds (see ``simulate``)."""
+        return simulate(self.biped, self.plant, self.controller, state, duration, self.pushes,
+                        stop_on_fall=stop_on_fall, stop=stop)

@@ -1,0 +1,227 @@
+"""The built-in plant: single support integrated with RK4, touchdown events and the impact law (6).
+
+Each control period the plant holds the torques it is given (zero-order hold) and
+integrates the reduced dynamics (7) with RK4. Integration intervals are split where a push
+starts or ends, so a push of any duration is applied exactly. When the swing foot crosses
+the ground the crossing time is located inside the period (touchdown times are not
+quantised to ``dt``), the impact law (6) is applied and the legs are relabelled; the plant
+then returns, and the closed loop asks the controller for new torques at the impact
+instant. Falls, scuffs and invalid impacts are reported as events.
+
+The stance foot is glued flat: this plant shares the controller's exact model, which is
+what makes it the reference for the paper's experiments (and what an independent engine,
+with a real contact model, can be compared against).
+
+The integrator works in the stance model's own coordinates q' = STANCE_SIGN * q1 so that
+a stage costs one ``pin.aba`` call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pinocchio as pin
+from numba import njit
+
+from ..config import DEFAULT, SimConfig
+from ..errors import ParameterError, StateError
+from ..model.biped import Biped
+from ..model.coordinates import NQ1, STANCE_SIGN, other_side
+from ..model.impact import impact
+from ..model.stance import StanceModel
+from ..model.state import State
+from .types import Event, PlantStep, Push, Touchdown, push_at
+
+
+@njit(cache=True)
+def rk4_stage(q, v, v_prev, k_prev, c):
+    """An RK4 stage of q_ddot = f(q, q_dot): (q + c v_prev, v + c k_prev)."""
+    qs = np.empty_like(q)
+    vs = np.empty_like(v)
+    for i in range(q.shape[0]):
+        qs[i] = q[i] + c * v_prev[i]
+        vs[i] = v[i] + c * k_prev[i]
+    return qs, vs
+
+
+@njit(cache=True)
+def rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h):
+    """The RK4 step from the four stages' velocities and accelerations."""
+    qn = np.empty_like(q)
+    vn = np.empty_like(v)
+    w = h / 6.0
+    for i in range(q.shape[0]):
+        qn[i] = q[i] + w * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
+        vn[i] = v[i] + w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return qn, vn
+
+
+class RigidPlant:
+    """The built-in plant (``plant.Plant``): rigid flat-foot contact, exact impacts, RK4.
+
+    Args:
+        biped: the robot.
+        config: step size, fall criteria and event accuracy.
+
+    Raises:
+        ParameterError: a non-positive step size.
+    """
+
+    def __init__(self, biped: Biped, config: SimConfig = DEFAULT.sim):
+        if not (np.isfinite(config.dt) and config.dt > 0):
+            raise ParameterError(f"dt must be positive, got {config.dt}")
+        self.biped = biped
+        self.config = config
+        self.dt = config.dt
+        self.pushes: tuple[Push, ...] = ()
+        self.t = 0.0
+
+    def reset(self, state: State, pushes: Sequence[Push] = ()) -> None:
+        """Start at ``state`` at t = 0."""
+        self.pushes = tuple(pushes)
+        self.t = 0.0
+        self.side, self.x_sole = state.side, state.x_sole
+        self.stance = self.biped.stance[state.side]
+        self.q, self.v = STANCE_SIGN * state.q1, STANCE_SIGN * state.dq1
+        self.peak = self.stance.heights(state.q1)[0]  # the swing foot's highest point this step [m]
+        self.fallen = False
+
+    def state(self) -> State:
+        """The current state."""
+        return State.unchecked(self.side, self.x_sole, STANCE_SIGN * self.q, STANCE_SIGN * self.v)
+
+    def step(self, u: np.ndarray, t_end: float) -> PlantStep:
+        """Hold ``u`` [N m] from ``self.t`` until ``t_end`` [s] or the touchdown inside it."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (NQ1,) or not np.isfinite(u.sum()):
+            raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
+        t, stance, q, v = self.t, self.stance, self.q, self.v
+        tau = STANCE_SIGN * u
+        first: list = []
+        q_new, v_new = self._rk4(stance, q, v, tau, t, t_end, first)
+        push = push_at(self.pushes, t) if self.pushes else None
+        wrench = self._wrench(stance, q, v, first[0], push)
+        push_vector = np.zeros(2) if push is None else push
+        height, hip, knee = stance.heights(STANCE_SIGN * q_new)
+        if height < 0.0 and self.peak >= self.config.touchdown_rise:
+            touchdown, events = self._touchdown(stance, q, v, tau, t, t_end)
+            return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events)
+        self.q, self.v, self.t = q_new, v_new, t_end
+        self.peak = max(self.peak, height)
+        events: tuple[Event, ...] = ()
+        if not self.fallen:
+            fall = self._fall_check(t_end, height, hip, knee)
+            if fall is not None:
+                events, self.fallen = (fall,), True
+        return PlantStep(t_end, self.state(), wrench, push_vector, None, events)
+
+    def _wrench(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                push: np.ndarray | None) -> np.ndarray:
+        """The contact wrench the held torques produce at the start of the interval (push included), (8)."""
+        stance.q[3:] = q
+        stance.v[3:] = v
+        stance.a[3:] = a
+        full = pin.rnea(stance.floating, stance.data, stance.q, stance.v, stance.a)
+        stance.a[3:] = 0.0
+        if push is not None:
+            full = full - stance.push_jacobian_floating(push)
+        return full[:3].copy()
+
+    def _touchdown(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t0: float,
+                   t1: float) -> tuple[Touchdown, tuple[Event, ...]]:
+        """Locate the touchdown in (t0, t1], apply the impact law (6) and relabel the legs."""
+        t_c, q_c, v_c = self._locate_touchdown(stance, q, v, tau, t0, t1)
+        result = impact(stance, STANCE_SIGN * q_c, STANCE_SIGN * v_c)
+        landed = other_side(self.side)
+        touchdown = Touchdown(t_c, landed, result.step, (float(result.impulse[0]), float(result.impulse[1])),
+                              result.energy_loss)
+        problems = result.violations(self.biped.contact.mu)
+        # A physical check, reported like a violation of (11), not a fall: e.g. an impulse on
+        # the friction cone's edge leaves it under a tiny tracking error.
+        events = (Event(t_c, "impact_invalid", {"why": problems}),) if problems else ()
+        self.side, self.stance = landed, self.biped.stance[landed]
+        self.x_sole += result.step
+        self.q, self.v = STANCE_SIGN * result.q1, STANCE_SIGN * result.dq1
+        self.peak = 0.0
+        self.t = t_c
+        return touchdown, events
+
+    # -- integration in stance-model coordinates ---------------------------------
+    def _boundaries(self, t0: float, t1: float) -> list[float]:
+        cuts = {t0, t1}
+        for p in self.pushes:
+            for b in (p.start, p.end):
+                if t0 < b < t1:
+                    cuts.add(b)
+        return sorted(cuts)
+
+    @staticmethod
+    def _accel(stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+               push: np.ndarray | None) -> np.ndarray:
+        if push is not None:
+            stance.q[3:] = q
+            tau = tau + stance.trunk_com_jacobian()[:, 3:].T @ push
+        return pin.aba(stance.fixed, stance.fixed_data, q, v, tau)
+
+    def _rk4(self, stance, q, v, tau, t0, t1, first=None):
+        """Integrate from t0 to t1 under constant tau, split at push boundaries.
+
+        ``first``, if given, is a list that receives the acceleration at (t0, q, v).
+        """
+        cuts = self._boundaries(t0, t1) if self.pushes else (t0, t1)
+        for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+            h = b - a
+            push = push_at(self.pushes, 0.5 * (a + b)) if self.pushes else None
+            k1 = self._accel(stance, q, v, tau, push)
+            if first is not None and a == t0:
+                first.append(k1)
+            q2, v2 = rk4_stage(q, v, v, k1, 0.5 * h)
+            k2 = self._accel(stance, q2, v2, tau, push)
+            q3, v3 = rk4_stage(q, v, v2, k2, 0.5 * h)
+            k3 = self._accel(stance, q3, v3, tau, push)
+            q4, v4 = rk4_stage(q, v, v3, k3, h)
+            k4 = self._accel(stance, q4, v4, tau, push)
+            q, v = rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h)
+        return q, v
+
+    @staticmethod
+    def _height(stance: StanceModel, q: np.ndarray) -> float:
+        return stance.heights(STANCE_SIGN * q)[0]
+
+    def _locate_touchdown(self, stance, q, v, tau, t0, t1) -> tuple[float, np.ndarray, np.ndarray]:
+        """Find the time in (t0, t1] where the swing sole reaches the ground (Illinois method)."""
+        a, b = t0, t1
+        fa = self._height(stance, q)
+        qb, vb = self._rk4(stance, q, v, tau, t0, t1)
+        fb = self._height(stance, qb)
+        side = 0
+        best = (b, qb, vb)
+        for _ in range(100):
+            if b - a <= self.config.event_tol:
+                break
+            c = b - fb * (b - a) / (fb - fa)
+            if not a < c < b:
+                c = 0.5 * (a + b)
+            qc, vc = self._rk4(stance, q, v, tau, t0, c)
+            fc = self._height(stance, qc)
+            if fc <= 0.0:
+                b, fb, best = c, fc, (c, qc, vc)
+                if side == -1:
+                    fa *= 0.5
+                side = -1
+            else:
+                a, fa = c, fc
+                if side == 1:
+                    fb *= 0.5
+                side = 1
+        return best
+
+    def _fall_check(self, t: float, swing_height: float, hip: float, knee: float) -> Event | None:
+        if swing_height < 0.0:
+            return Event(t, "scuff", {"height": swing_height})
+        if hip < self.config.hip_min_height:
+            return Event(t, "fall", {"why": f"hip at {hip:.3f} m, below {self.config.hip_min_height} m"})
+        if knee < 0.0:
+            return Event(t, "fall", {"why": f"a knee touches the ground (z = {knee:.3f} m)"})
+        return None

@@ -1,0 +1,175 @@
+"""What a simulation consumes and produces: pushes, touchdowns, events, one plant step, the log."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..model.state import State
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external force at the trunk's centre of mass, unknown to the controller.
+
+    Attributes:
+        force: magnitude [N], >= 0.
+        start: start time [s], >= 0.
+        duration: duration [s], > 0.
+        direction: unit (x, z) direction in the world; (1, 0) pushes forward, (0, -1) down.
+    """
+
+    force: float
+    start: float
+    duration: float
+    direction: tuple[float, float] = (1.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name in ("force", "start", "duration"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ParameterError(f"push {name} must be a finite non-negative number, got {value}")
+        if self.duration == 0:
+            raise ParameterError("push duration must be positive")
+        norm = float(np.hypot(*self.direction))
+        if not np.isfinite(norm) or abs(norm - 1.0) > 1e-9:
+            raise ParameterError(f"push direction must be a unit (x, z) vector, got {self.direction}")
+
+    @classmethod
+    def at_angle(cls, force: float, start: float, duration: float, angle_deg: float) -> Push:
+        """A push whose direction is ``angle_deg`` [deg] from forward, counter-clockwise seen
+        from -y (90 = upward, 180 = backward, 270 = downward)."""
+        if not np.isfinite(angle_deg):
+            raise ParameterError(f"push angle must be finite, got {angle_deg}")
+        a = np.radians(angle_deg)
+        return cls(force, start, duration, (float(np.cos(a)), float(np.sin(a))))
+
+    @property
+    def end(self) -> float:
+        """End time [s]."""
+        return self.start + self.duration
+
+    @property
+    def vector(self) -> np.ndarray:
+        """The force (fx, fz) [N] while the push acts."""
+        return self.force * np.asarray(self.direction, dtype=float)
+
+    @property
+    def impulse(self) -> float:
+        """force * duration [N s]."""
+        return self.force * self.duration
+
+
+def push_at(pushes: Sequence[Push], t: float) -> np.ndarray | None:
+    """Sum of the pushes acting at ``t`` [s] as (fx, fz) [N], or None if none acts."""
+    total = None
+    for p in pushes:
+        if p.start <= t < p.end:
+            total = p.vector if total is None else total + p.vector
+    return total
+
+
+@dataclass(frozen=True)
+class Event:
+    """Something that happened during a run.
+
+    Attributes:
+        t: when [s].
+        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff' or 'violation'.
+        info: details, by kind (e.g. 'why' for a fall).
+    """
+
+    t: float
+    kind: str
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+#: Event kinds that end a walk: the robot is down.
+FALL_KINDS = ("fall", "scuff")
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    """A touchdown of the swing foot, as a plant reports it.
+
+    Attributes:
+        t: time of first contact [s].
+        side: the side that landed (the new stance side).
+        step: x of the landed sole relative to the old stance sole [m].
+        impulse: (Lambda_x, Lambda_z) of the impact [N s] (NaN when the engine does not model it).
+        energy_loss: kinetic energy lost in the impact [J] (NaN when unknown).
+    """
+
+    t: float
+    side: str
+    step: float
+    impulse: tuple[float, float] = (float("nan"), float("nan"))
+    energy_loss: float = float("nan")
+
+
+@dataclass(frozen=True)
+class PlantStep:
+    """What a plant reports after holding torques over (part of) one control period.
+
+    Attributes:
+        t: time reached [s]: the end of the period, or a touchdown inside it.
+        state: the state at ``t`` (after the impact's relabelling if a foot landed).
+        wrench: the simulated contact wrench (f_t [N], f_n [N], m_y [N m]) at the start of
+            the interval, push included.
+        push: the external force (fx, fz) [N] acting at the start of the interval.
+        touchdown: the touchdown that ended the interval early, if any.
+        events: falls, scuffs, invalid impacts detected during the interval.
+    """
+
+    t: float
+    state: State
+    wrench: np.ndarray
+    push: np.ndarray
+    touchdown: Touchdown | None = None
+    events: tuple[Event, ...] = ()
+
+
+@dataclass
+class SimLog:
+    """Everything a run produced, one row per control tick (plus one per impact).
+
+    Attributes:
+        t: time at the start of each hold interval [s].
+        side: stance side.
+        x_sole: world x of the stance sole [m].
+        q1, dq1: state at t [rad], [rad/s].
+        u: torques held from t on [N m].
+        wrench: simulated contact wrench (f_t [N], f_n [N], m_y [N m]) at t, push included.
+        cop: centre of pressure relative to the stance sole [m].
+        push: external force (fx, fz) acting at t [N].
+        violation: True where the simulated u or wrench breaks (11) without margin.
+        events: touchdowns, falls, scuffs, violations, in time order.
+        controller: per-tick values the controller reports through ``info()``, by field name.
+        final: the state at the end of the run.
+    """
+
+    t: np.ndarray
+    side: np.ndarray
+    x_sole: np.ndarray
+    q1: np.ndarray
+    dq1: np.ndarray
+    u: np.ndarray
+    wrench: np.ndarray
+    cop: np.ndarray
+    push: np.ndarray
+    violation: np.ndarray
+    events: list[Event]
+    controller: dict[str, np.ndarray]
+    final: State
+
+    def touchdowns(self) -> list[Event]:
+        """The touchdown events, in order."""
+        return [e for e in self.events if e.kind == "touchdown"]
+
+    def fell(self) -> Event | None:
+        """The first fall or scuff, if any."""
+        return next((e for e in self.events if e.kind in FALL_KINDS), None)
