@@ -40,6 +40,35 @@ def test_bad_input_is_one_clear_line(script, args, message):
     assert "Traceback" not in out.stderr
 
 
+#: Each script's output options (file or directory) and the arguments that make it a short run.
+OUTPUTS = [
+    ("push_sweep.py", "--json", []), ("avoid_hole.py", "--json", []), ("avoid_hole.py", "--figure", []),
+    ("play.py", "--html", []), ("play.py", "--json", []), ("make_figures.py", "--out", []),
+    ("make_figures.py", "--json", []), ("optimize_gaits.py", "--out", []), ("optimize_gaits.py", "--json", []),
+    ("optimize_gaits.py", "--figures", []), ("bench.py", "--json", []), ("viewer_png.py", "--out", []),
+    ("viewer_png.py", "--json", []),
+]
+
+
+@pytest.mark.parametrize("script, option, extra", OUTPUTS)
+def test_output_paths_are_checked_before_any_work(script, option, extra, tmp_path):
+    """A path under a regular file cannot be created: one line, status 2, in well under a second of work."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    out = run(script, option, str(blocker / "sub" / "out.json"), *extra)
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert option in out.stderr and "Traceback" not in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+    assert "push trials" not in out.stderr and not out.stdout.strip()  # nothing ran
+
+
+def test_output_directories_are_created(tmp_path):
+    path = tmp_path / "new" / "dir" / "walk.json"
+    out = run("play.py", "--run", "walk", "--steps", "1", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    assert json.loads(path.read_text())["run"] == "walk"
+
+
 def test_play_writes_a_json_summary(tmp_path):
     path = tmp_path / "walk.json"
     out = run("play.py", "--run", "walk", "--steps", "2", "--json", str(path))
