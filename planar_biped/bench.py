@@ -95,9 +95,10 @@ def time_qp(qps, repeat: int = 30) -> list[float]:
 
 
 def exact_qp(x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> np.ndarray | None:
-    """min ||x - x_ref||^2 s.t. C x <= d by enumerating active sets: exact for n <= 2.
+    """Solve min ||x - x_ref||^2 s.t. C x <= d by enumerating active sets: exact for n <= 2.
 
-    Returns None when the QP is infeasible.
+    Returns:
+        The minimiser x, or None when the QP is infeasible.
     """
     n = len(x_ref)
     best = None
@@ -163,6 +164,7 @@ def time_controller_tick(biped, family, repeat: int = 30, number: int = 1000) ->
 
 
 def machine_description() -> dict:
+    """Platform and CPU model (from /proc/cpuinfo where there is one), to record beside timings."""
     info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine()}
     try:
         with open("/proc/cpuinfo") as fh:

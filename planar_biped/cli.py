@@ -111,7 +111,7 @@ def write_json(path: Path | None, payload: dict[str, Any]) -> None:
 
 
 def _plain(value: Any) -> Any:
-    """numpy scalars and arrays, and paths, as JSON values."""
+    """Convert numpy scalars and arrays, and paths, to JSON values (``json.dumps``'s ``default``)."""
     if hasattr(value, "tolist"):
         return value.tolist()
     if isinstance(value, Path):

@@ -49,11 +49,9 @@ def _push_numbers(result, family) -> dict:
 def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_push600.png"):
     """Figure 7 for the first force in ``forces`` [N] that strategy 'both' recovers.
 
-    Returns
-    -------
-    (matplotlib.figure.Figure, dict)
-        The figure, written to ``out / name``, and a summary (force used, forces tried, the
-        response of p1 and the pace, the steps taken).
+    Returns:
+        (matplotlib.figure.Figure, dict): the figure, written to ``out / name``, and a summary
+        (force used, forces tried, the response of p1 and the pace, the steps taken).
     """
     tried, first = [], None
     for force in forces:
@@ -80,10 +78,9 @@ def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_
 def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10, name: str = "fig8_hole.png"):
     """Figure 8: the reference of (16) moved by ``delta`` [m], beside the instantaneous switch.
 
-    Returns
-    -------
-    (matplotlib.figure.Figure, dict)
-        The figure, written to ``out / name``, and a summary of both runs.
+    Returns:
+        (matplotlib.figure.Figure, dict): the figure, written to ``out / name``, and a summary
+        of both runs.
     """
     smooth = hole_run(delta, "reference", n_steps, biped=biped, family=family)
     instant = hole_run(delta, "instant", n_steps, biped=biped, family=family)

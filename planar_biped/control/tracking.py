@@ -24,6 +24,21 @@ def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign):
     c0 = n + kd (J dp - dq) - kp (q + h dq - q1d).  The dynamics are evaluated at the
     mid-interval state predicted with last tick's p_ddot.
 
+    Args:
+        q: joint angles q1 (5,) [rad] at the start of the interval.
+        dq: joint velocities (5,) [rad/s] at the start of the interval.
+        qd: the reference q1d (5,) [rad] at the mid-interval p.
+        J: dq1d/dp (5, 2) at the mid-interval p.
+        n: (dJ/dt) dp (5,) at the mid-interval p and p_dot.
+        dpm0: mid-interval p1_dot [m/s].
+        dpm1: mid-interval p2_dot [-].
+        ddp0: last tick's p1_ddot [m/s^2], for the predicted state.
+        ddp1: last tick's p2_ddot [1/s], for the predicted state.
+        h: half the hold interval [s]; 0 evaluates the law at the start.
+        kp: stiffness K of (14) [1/s^2].
+        kd: damping Lambda of (14) [1/s].
+        sign: (5,) signs S from q1 to the stance model's joint coordinates.
+
     Returns:
         (S Je (5, 2), S ce (5,), S q_mid (5,), S dq_mid (5,)): all in the stance model's
         coordinates (S = ``sign``), ready for Pinocchio.
@@ -53,7 +68,15 @@ def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign):
 def affine_wrench_torque(M, rnea0, sje, sce):
     """[lambda; u'] = W (S J p_ddot + S c) + rnea(q, dq, 0) as (WJ (8, 2), base (8,)), (7)-(8).
 
-    ``M`` is crba's output, of which only the upper triangle is filled; W = M[:, 3:].
+    Args:
+        M: the stance model's mass matrix (8, 8) from crba, of which only the upper
+            triangle is filled; W = M[:, 3:].
+        rnea0: rnea(q, dq, 0) (8,), the wrench and torques at zero acceleration.
+        sje: S Je (5, 2) from ``tracking_terms``.
+        sce: S ce (5,) from ``tracking_terms``.
+
+    Returns:
+        (WJ (8, 2), base (8,)).
     """
     nv = M.shape[0]
     WJ = np.zeros((nv, 2))
@@ -72,8 +95,17 @@ def affine_wrench_torque(M, rnea0, sje, sce):
 def qp_rows(G, g, WJ, base, free0, free1, fixed_value, C, d):
     """Fill the first rows of the QP (17): G (WJ x + base) <= g over the free p_ddot entries.
 
-    ``free1`` < 0 means one free entry (``free0``); the other entry is held at
-    ``fixed_value`` and moved to the right-hand side.
+    Args:
+        G: constraint rows (m, 8) of (9)-(10), with the QP's CoP margin, acting on [lambda; u'].
+        g: their bounds (m,).
+        WJ: d[lambda; u']/dp_ddot (8, 2) from ``affine_wrench_torque``.
+        base: [lambda; u'] at p_ddot = 0 (8,).
+        free0: index (0 or 1) of the first free p_ddot entry.
+        free1: index of the second free entry, or < 0 for one free entry (``free0``); the
+            other entry is then held at ``fixed_value`` and moved to the right-hand side.
+        fixed_value: the held p_ddot entry when ``free1`` < 0 ([m/s^2] or [1/s]).
+        C: output, its first m rows receive the constraint matrix (one column per free entry).
+        d: output, its first m entries receive the right-hand side.
     """
     m = G.shape[0]
     other = 1 - free0
@@ -97,7 +129,18 @@ def qp_rows(G, g, WJ, base, free0, free1, fixed_value, C, d):
 
 @njit(cache=True)
 def command(WJ, base, ddp0, ddp1, sign):
-    """The commanded [lambda; u'] = WJ p_ddot + base and the torques u = S u' [N m]."""
+    """The commanded [lambda; u'] = WJ p_ddot + base and the torques u = S u' [N m].
+
+    Args:
+        WJ: d[lambda; u']/dp_ddot (8, 2).
+        base: [lambda; u'] at p_ddot = 0 (8,).
+        ddp0: the chosen p1_ddot [m/s^2].
+        ddp1: the chosen p2_ddot [1/s].
+        sign: (5,) signs S from the stance model's joint coordinates to q1.
+
+    Returns:
+        ([lambda; u'] (8,), u (5,) [N m]).
+    """
     nv = base.shape[0]
     out = np.empty(nv)
     for r in range(nv):

@@ -82,10 +82,21 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
     """Walk from the preferred gait's initial state under ``strategy`` for at most ``duration`` [s].
 
     Args:
-        stop: called after every period and touchdown with (controller, t, touchdowns so far).
+        biped: the robot.
+        family: the reference family; its preferred gait gives the initial state.
+        strategy: 'none', 'p1', 'p2' or 'both' (``control.STRATEGIES``).
+        config: gains, step size and limits of the run.
+        duration: longest simulated time [s].
+        pushes: external forces, unknown to the controller.
+        stop: called after every period and touchdown with (controller, t, touchdowns so far);
+            the run ends when it returns True.
         on_touchdown: called after the controller has handled a touchdown.
+        stop_on_fall: end the run at the first fall or scuff.
         controller_factory: builds the controller (default ``adaptive_controller``).
         plant: the physics engine (default the built-in ``RigidPlant``).
+
+    Returns:
+        The log, the controller in its final state and the touchdowns.
     """
     controller = (controller_factory or adaptive_controller)(biped, family, strategy, config)
     plant = plant if plant is not None else rigid_plant(biped, config)

@@ -56,9 +56,24 @@ def hole_run(delta: float = 0.10, mode: str = "reference", n_steps: int = 8, str
              controller_factory: ControllerFactory | None = None, plant: Plant | None = None) -> HoleResult:
     """Lengthen the step by ``delta`` [m] from the start of the 3rd step.
 
+    The switch happens at the start of step ``config.push.step`` (3 by default).
+
     Args:
+        delta: change of the step length p1* + delta [m]; the target must lie in
+            ``config.control.p1_domain``.
         mode: 'reference' moves the reference of (16) (the paper's choice); 'instant'
             also switches p1 itself at once (the alternative the paper argues against).
+        n_steps: touchdowns after which the run ends (more than ``config.push.step``).
+        strategy: 'none', 'p1', 'p2' or 'both'.
+        config: gains, step size and the protocol's step.
+        biped: the robot (with ``family``; both loaded by ``load_setup`` if either is None).
+        family: the reference family.
+        controller_factory: builds the controller (default: the paper's).
+        plant: the physics engine (default: the built-in rigid plant).
+
+    Raises:
+        ParameterError: an unknown mode or strategy, a non-finite ``delta`` or one that leaves
+            the family's domain, or too few steps.
     """
     if mode not in ("reference", "instant"):
         raise ParameterError(f"mode must be 'reference' or 'instant', got {mode!r}")

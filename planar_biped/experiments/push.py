@@ -135,6 +135,9 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
         direction: 'forward', 'backward', or an angle from forward [deg] in the x-z plane.
         phase: start of the push as a fraction of T* into the step (``PushProtocol.phase``).
         duration: push duration [s] (``PushProtocol.duration``).
+        config: gains, step size and the push protocol.
+        biped: the robot (with ``family``; both loaded by ``load_setup`` if either is None).
+        family: the reference family.
         keep_log: keep the simulation log in the result.
         controller_factory: builds the controller (default: the paper's).
         plant: the physics engine (default: the built-in rigid plant).

@@ -116,6 +116,7 @@ def max_push_search(config: Config, batch: int, lookahead: int) -> Search:
     """The maximum-push protocol as a coroutine, independent of how the trials are run.
 
     Args:
+        config: its ``push`` protocol gives the force grid and the bisection resolution [N].
         batch: grid forces tried per round of the upward scan.
         lookahead: grid forces tried above the first failure.
 
@@ -189,10 +190,21 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
     executor they run here, one by one.
 
     Args:
+        strategies: the strategies to search, each of ``control.STRATEGIES``.
+        direction: 'forward', 'backward', or an angle from forward [deg] in the x-z plane.
+        phase: start of the push as a fraction of T* into the step (``PushProtocol.phase``).
+        duration: push duration [s] (``PushProtocol.duration``).
+        executor: runs the trials (None: here, one by one).
         workers: how many grid forces each strategy's upward scan tries at once.
+        config: gains, step size and the push protocol.
+        urdf: the robot description each trial loads.
+        family_path: the reference family file each trial loads.
         progress: called with the number of trials finished, after each batch.
         lookahead: grid forces tried above the first failure to detect non-monotone results.
         engine: the plant (``closed_loop.PLANTS``).
+
+    Returns:
+        The ``MaxPush`` result of each strategy.
 
     Raises:
         ParameterError: an unknown strategy or a non-physical push.

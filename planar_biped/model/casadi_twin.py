@@ -17,6 +17,7 @@ omega * (r_z, -r_x); the moment about +y of a force F at r is r_z F_x - r_x F_z.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -113,7 +114,7 @@ class PlanarTree:
     # -- forward kinematics ------------------------------------------------------------
     def _frames(self, q) -> list[tuple]:
         """World (angle, x, z) of every elementary joint's output frame."""
-        out = []
+        out: list[tuple] = []
         for el in self.elements:
             th, x, z = (0.0, 0.0, 0.0) if el.parent < 0 else out[el.parent]
             x, z = _moved(th, x, z, el.placement.x, el.placement.z)
@@ -148,7 +149,7 @@ class PlanarTree:
         frames = self._frames(q)
         # Gravity enters as an upward acceleration of the world (the classical RNEA trick).
         base = (0.0, 0.0, 0.0, 0.0, 0.0, -self.gravity[0], -self.gravity[1])
-        kin = []  # per element: omega, alpha, v (x, z), a (x, z) of its origin
+        kin: list[tuple] = []  # per element: omega, alpha, v (x, z), a (x, z) of its origin
         for i, el in enumerate(self.elements):
             if el.parent < 0:
                 th0, x0, z0 = 0.0, 0.0, 0.0
@@ -192,7 +193,7 @@ class PlanarTree:
                 fx[p] = fx[p] + fx[i]
                 fz[p] = fz[p] + fz[i]
                 my[p] = my[p] + my[i] + _moment(x - px, z - pz, fx[i], fz[i])
-        tau = [None] * self.nv
+        tau: list[Any] = [None] * self.nv  # one entry per elementary joint, filled below
         for i, el in enumerate(self.elements):
             if el.kind == "RY":
                 tau[el.iv] = my[i]
@@ -222,7 +223,7 @@ def _axis(th, kind: str):
 
 
 def _cross(w, rx, rz):
-    """omega (about +y) x r in the x-z plane."""
+    """Cross product omega x r of omega about +y and r in the x-z plane."""
     return w * rz, -w * rx
 
 
@@ -280,7 +281,7 @@ class StanceFunctions:
         Jland = ca.jacobian(tree.frame_point(qf, "swing_ankle"), qf)
         Jlift = ca.jacobian(tree.frame_point(qf, "stance_ankle_frame"), qf)
         full = ca.Function("terms", [qf], [ca.substitute(Mf, af, ca.SX.zeros(model.nv)), Jland, Jlift])
-        self.impact_terms = ca.Function("impact_terms", [q1], full(q), ["q1"], ["M", "J_land", "J_lift"])
+        self.impact_terms = ca.Function("impact_terms", [q1], full.call([q]), ["q1"], ["M", "J_land", "J_lift"])
         self.nb = nb
         self.sign = np.asarray(stance_sign, dtype=float)
         pitch = [el.iv for el in tree.elements if el.iv < nb and el.kind == "RY"]

@@ -153,7 +153,8 @@ def impact(stance: StanceModel, q1, dq1) -> ImpactResult:
 
     Args:
         stance: the stance model of the side that is on the ground *before* the impact.
-        q1, dq1: pre-impact state [rad], [rad/s].
+        q1: pre-impact joint angles [rad].
+        dq1: pre-impact joint velocities [rad/s].
 
     Returns:
         The relabelled post-impact state, with the impulse and the lift-off velocity so that

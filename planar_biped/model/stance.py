@@ -122,6 +122,9 @@ class StanceModel:
         """Torques u [N m] and contact wrench lambda for a motion with the stance foot still.
 
         Args:
+            q1: joint angles [rad].
+            dq1: joint velocities [rad/s].
+            ddq1: joint accelerations [rad/s^2].
             push: optional horizontal/vertical force (fx, fz) [N] at the trunk's COM.
 
         Returns:

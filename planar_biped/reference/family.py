@@ -32,7 +32,11 @@ def powers(x: float, n: int = NCOEF) -> np.ndarray:
 
 @njit(cache=True)
 def _power_rows(x: float) -> np.ndarray:
-    """[x^k; d/dx x^k; d2/dx2 x^k] for k = 0..4, shape (3, 5)."""
+    """[x^k; d/dx x^k; d2/dx2 x^k] for k = 0..4, shape (3, 5).
+
+    Args:
+        x: the abscissa, p1 [m] or p2 [s].
+    """
     out = np.zeros((3, NCOEF))
     x2 = x * x
     out[0, 0], out[0, 1], out[0, 2], out[0, 3], out[0, 4] = 1.0, x, x2, x2 * x, x2 * x2
@@ -48,6 +52,13 @@ def family_eval(a: np.ndarray, p1: float, p2: float, d1: float, d2: float) -> tu
 
     Compiled: a tick evaluates it once, and as numpy calls its few hundred multiply-adds
     would cost more in interpreter overhead than in arithmetic.
+
+    Args:
+        a: coefficients (5, 5, 5) of joint i, power k of p1 and power j of p2.
+        p1: step length [m].
+        p2: virtual time [s].
+        d1: p1_dot [m/s].
+        d2: p2_dot [-].
 
     Returns:
         (q1d (5,) [rad], J (5, 2), n (5,)).

@@ -45,6 +45,7 @@ def fit_exact_at(x: np.ndarray, y: np.ndarray, x_star: float, y_star: np.ndarray
         y: (n, m) values, one column per fitted quantity.
         x_star: the abscissa at which the fit must be exact.
         y_star: (m,) the values there.
+        degree: degree of the polynomial.
 
     Returns:
         (degree + 1, m) coefficients in powers of x (not of x - x_star).
@@ -85,8 +86,11 @@ def build_family(biped: Biped, preferred: Gait, others: list[Gait],
     """Fit the family (12) to the preferred gait and the fixed-duration ones (section 4.2).
 
     Args:
+        biped: the robot; its impact law gives the start velocities (bullet 3) and its
+            URDF hash is recorded in the family.
         preferred: the free-duration optimum; its step length is p1*, its duration T*.
         others: gaits of duration T* at other step lengths.
+        config: the settings the gaits were optimised with, recorded in the family.
 
     Raises:
         FamilyError: a gait's duration is not T*, or fewer than five distinct step lengths.

@@ -180,18 +180,19 @@ class GaitOptimiser:
         if cfg.cost_per_metre:
             cost = cost / (cfg.speed * T if kind == "preferred" else p[0])
         # The clearance row (the last) is void at both ends, where the feet touch the ground.
-        path = [ca.vec(rows[:-1, [0, nbase - 1]]), ca.vec(rows[:, 1:-1])]
+        path_blocks = [ca.vec(rows[:-1, [0, nbase - 1]]), ca.vec(rows[:, 1:-1])]
         if n_extra:
             extra, _ = self._path_fn.map(n_extra)(C, T, p[1:].T)
-            path.append(ca.vec(extra))
-        path = ca.vertcat(*path)
+            path_blocks.append(ca.vec(extra))
+        path = ca.vertcat(*path_blocks)
         ineq, eq, _ = terminal(x, p[0])
         g = ca.vertcat(path, ineq, eq)
         n_ineq = path.numel() + ineq.numel()
         nlp = {"x": x, "f": cost, "g": g, "p": p}
-        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                "ipopt.tol": cfg.tol, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": _MAX_ITER,
-                "ipopt.bound_relax_factor": 0.0}
+        opts: dict[str, bool | float | str] = {
+            "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.tol": cfg.tol, "ipopt.constr_viol_tol": 1e-10, "ipopt.max_iter": _MAX_ITER,
+            "ipopt.bound_relax_factor": 0.0}
         if warm:
             # Exchange rounds restart next to the previous optimum: keep its multipliers.
             opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,

@@ -53,8 +53,14 @@ def optimize_fixed(biped: Biped, step_length: float, duration: float, config: Ga
     """An optimal step of given length [m] and duration [s] (the eight gaits of section 4.2).
 
     Args:
+        biped: the robot.
+        step_length: step length L [m], in (0, 2).
+        duration: step duration T [s], within ``optimiser.DURATION_BOUNDS``.
+        config: the optimisation settings (constraints, nodes, tolerance).
         init: a gait whose path seeds the NLP (e.g. the neighbouring step length's); the
             deterministic symmetric guess is tried as well and the cheaper result kept.
+        optimiser: a ``GaitOptimiser`` of ``biped`` and ``config`` to reuse its compiled
+            solvers (default: a new one).
 
     Raises:
         ParameterError: non-physical step length or duration.
@@ -79,6 +85,9 @@ def optimize_family(biped: Biped, config: GaitConfig = DEFAULT.gait,
     as the symmetric default guess.
 
     Args:
+        biped: the robot.
+        config: the optimisation settings; ``config.step_lengths`` are the eight fixed-duration
+            gaits' step lengths [m].
         progress: optional callable ``progress(label)`` called after each gait (e.g. a
             tqdm bar's update).
 

@@ -97,8 +97,8 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
                       max_violation=float(data["gait_max_violation"][i]),
                       solve_seconds=float(data["gait_solve_seconds"][i]), active=tuple(info[i]["active"]),
                       status=info[i]["status"],
-                      touchdown_velocity=tuple(float(v) for v in data["gait_touchdown_velocity"][i]),
-                      impulse=tuple(float(v) for v in data["gait_impulse"][i]))
+                      touchdown_velocity=_pair(data["gait_touchdown_velocity"][i]),
+                      impulse=_pair(data["gait_impulse"][i]))
                  for i in range(len(info))]
         family = Family(data["coefficients"], float(data["p1_star"]), float(data["T_star"]),
                         tuple(data["p1_domain"]), gaits, urdf, saved)
@@ -110,3 +110,9 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
     if not np.all(np.isfinite(family.coefficients)):
         raise FamilyError(f"family file {path} holds non-finite coefficients. {_REGENERATE}")
     return family
+
+
+def _pair(row: np.ndarray) -> tuple[float, float]:
+    """A stored (x, z) row as a 2-tuple of floats; a row of another length is a ValueError (a corrupt file)."""
+    x, z = row
+    return float(x), float(z)

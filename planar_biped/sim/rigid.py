@@ -36,7 +36,15 @@ from .types import Event, PlantStep, Push, Touchdown, push_at
 
 @njit(cache=True)
 def rk4_stage(q, v, v_prev, k_prev, c):
-    """An RK4 stage of q_ddot = f(q, q_dot): (q + c v_prev, v + c k_prev)."""
+    """An RK4 stage of q_ddot = f(q, q_dot): (q + c v_prev, v + c k_prev).
+
+    Args:
+        q: positions at the start of the step [rad].
+        v: velocities at the start of the step [rad/s].
+        v_prev: the previous stage's velocities [rad/s].
+        k_prev: the previous stage's accelerations [rad/s^2].
+        c: the stage's offset, h/2 or h [s].
+    """
     qs = np.empty_like(q)
     vs = np.empty_like(v)
     for i in range(q.shape[0]):
@@ -47,7 +55,23 @@ def rk4_stage(q, v, v_prev, k_prev, c):
 
 @njit(cache=True)
 def rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h):
-    """The RK4 step from the four stages' velocities and accelerations."""
+    """The RK4 step from the four stages' velocities and accelerations.
+
+    Args:
+        q: positions at the start of the step [rad].
+        v: velocities at the start of the step, the first stage's [rad/s].
+        v2: the second stage's velocities [rad/s].
+        v3: the third stage's velocities [rad/s].
+        v4: the fourth stage's velocities [rad/s].
+        k1: the first stage's accelerations [rad/s^2].
+        k2: the second stage's accelerations [rad/s^2].
+        k3: the third stage's accelerations [rad/s^2].
+        k4: the fourth stage's accelerations [rad/s^2].
+        h: step size [s].
+
+    Returns:
+        (q, v) at the end of the step.
+    """
     qn = np.empty_like(q)
     vn = np.empty_like(v)
     w = h / 6.0
@@ -109,7 +133,7 @@ class RigidPlant:
             return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events)
         self.q, self.v, self.t = q_new, v_new, t_end
         self.peak = max(self.peak, height)
-        events: tuple[Event, ...] = ()
+        events = ()
         if not self.fallen:
             fall = self._fall_check(t_end, height, hip, knee)
             if fall is not None:

@@ -41,8 +41,18 @@ class Push:
 
     @classmethod
     def at_angle(cls, force: float, start: float, duration: float, angle_deg: float) -> Push:
-        """A push whose direction is ``angle_deg`` [deg] from forward, counter-clockwise seen
-        from -y (90 = upward, 180 = backward, 270 = downward)."""
+        """A push at an angle in the sagittal plane.
+
+        Args:
+            force: magnitude [N].
+            start: start time [s].
+            duration: how long it acts [s].
+            angle_deg: direction from forward, counter-clockwise seen from -y [deg]
+                (90 = upward, 180 = backward, 270 = downward).
+
+        Raises:
+            ParameterError: a non-finite angle, or an invalid force, start or duration.
+        """
         if not np.isfinite(angle_deg):
             raise ParameterError(f"push angle must be finite, got {angle_deg}")
         a = np.radians(angle_deg)
@@ -60,7 +70,7 @@ class Push:
 
     @property
     def impulse(self) -> float:
-        """force * duration [N s]."""
+        """The impulse, force * duration [N s]."""
         return self.force * self.duration
 
 

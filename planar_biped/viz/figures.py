@@ -1,5 +1,7 @@
-"""Matplotlib figures of the paper: 4 (stick figures), 5 (one joint over p), 6 (p1-interpolations),
-7 (a push, ``figure_push``) and 8 (the hole, ``figure_hole``).
+"""Matplotlib figures of the paper.
+
+Figures 4 (stick figures), 5 (one joint over p), 6 (p1-interpolations), 7 (a push,
+``figure_push``) and 8 (the hole, ``figure_hole``).
 
 Functions take library objects and write PNG files; the Agg backend is used so that they
 run headless.  Figures 4-6 return the path written; ``figure_push`` and ``figure_hole``
@@ -178,13 +180,10 @@ def _check_log(result, what: str):
 def _experiment_panels(biped: Biped, family: Family, log, title: str, config: Config, sim_label: str):
     """The four stacked panels shared by figures 7 and 8, drawn for ``log``.
 
-    Returns
-    -------
-    fig, axes
-        ``axes`` = (CoP [m], p1 [m], p2_dot [-], tracking error [rad]), sharing the time axis [s].
-        Legends are left to the caller, which may still add artists.
+    Returns:
+        (fig, axes): ``axes`` = (CoP [m], p1 [m], p2_dot [-], tracking error [rad]), sharing
+        the time axis [s].  Legends are left to the caller, which may still add artists.
     """
-
     fig, axes = plt.subplots(4, 1, figsize=(8, 9.2), sharex=True,
                              gridspec_kw={"height_ratios": [1.25, 1, 1, 1.1]})
     ax_cop, ax_p1, ax_pace, ax_err = axes
@@ -266,25 +265,20 @@ def figure_push(biped: Biped, family: Family, result, path: str | Path, config: 
                 title: str | None = None):
     """Figure 7: CoP, p1, p2_dot and tracking error around a push.
 
-    Parameters
-    ----------
-    biped, family
-        The robot and reference family the run used.
-    result : experiments.PushResult
-        A push run with its log (``keep_log=True``).
-    path
-        PNG file to write; parent directories are created.
-    config
-        Supplies the QP's CoP margin [m] drawn in panel (a).
-    title
-        Overrides the figure's title (e.g. to say a smaller force replaced 600 N).
+    Args:
+        biped: the robot the run used.
+        family: the reference family the run used.
+        result: an ``experiments.PushResult`` with its log (``keep_log=True``).
+        path: PNG file to write; parent directories are created.
+        config: supplies the QP's CoP margin [m] drawn in panel (a).
+        title: overrides the figure's title (e.g. to say a smaller force replaced 600 N).
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure, already saved and closed.
+    Returns:
+        The ``matplotlib.figure.Figure``, already saved and closed.
+
+    Raises:
+        ParameterError: ``result`` has no log.
     """
-
     log = _check_log(result, "the push result")
     verdict = "recovered" if result.recovered else f"NOT recovered ({result.reason})"
     if title is None:
@@ -302,28 +296,23 @@ def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=
                 title: str | None = None):
     """Figure 8: CoP, p1, p2_dot and tracking error when the step must lengthen to avoid a hole.
 
-    Parameters
-    ----------
-    biped, family
-        The robot and reference family the run used.
-    result : experiments.HoleResult
-        The paper's choice, ``mode='reference'``: the reference of (16) moves to ``p1_target``.
-    path
-        PNG file to write; parent directories are created.
-    instant : experiments.HoleResult, optional
-        The ``mode='instant'`` run (p1 itself switched); its p1, pace and tracking error are
-        overlaid in red for comparison.
-    config
-        Supplies the QP's CoP margin [m] drawn in panel (a).
-    title
-        Overrides the figure's title.
+    Args:
+        biped: the robot the run used.
+        family: the reference family the run used.
+        result: an ``experiments.HoleResult`` of the paper's choice, ``mode='reference'``: the
+            reference of (16) moves to ``p1_target``.
+        path: PNG file to write; parent directories are created.
+        instant: optional ``experiments.HoleResult`` of the ``mode='instant'`` run (p1 itself
+            switched); its p1, pace and tracking error are overlaid in red for comparison.
+        config: supplies the QP's CoP margin [m] drawn in panel (a).
+        title: overrides the figure's title.
 
-    Returns
-    -------
-    matplotlib.figure.Figure
-        The figure, already saved and closed.
+    Returns:
+        The ``matplotlib.figure.Figure``, already saved and closed.
+
+    Raises:
+        ParameterError: ``result`` (or ``instant``) has no log.
     """
-
     log = _check_log(result, "the hole result")
     if title is None:
         title = (f"Fig. 8: hole ahead, step lengthened by {result.delta * 100:+.0f} cm from the start of the 3rd step\n"

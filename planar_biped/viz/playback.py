@@ -49,6 +49,7 @@ class Playback:
 
     @property
     def n_frames(self) -> int:
+        """Number of frames [-]."""
         return len(self.t)
 
     def frame_time(self, k: int) -> float:
@@ -65,11 +66,17 @@ def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, p
     row at the impact instant, which then wins).
 
     Args:
+        biped: the robot the log was simulated with (its full model is posed).
+        log: the simulation log to play.
         fps: frame rate [1/s], > 0.
         speed: playback speed factor [-], > 0.
         push_hold: a push of 25 ms would show in one or two frames at real time, so the
             arrow is drawn at a frame if the push acted within the last
             ``max(frame period, push_hold)`` of *wall-clock* time [s].
+
+    Raises:
+        ParameterError: a non-positive ``fps`` or ``speed``, a negative ``push_hold``, or an
+            empty log.
     """
     for name, value in (("fps", fps), ("speed", speed)):
         if not (np.isfinite(value) and value > 0):
@@ -122,10 +129,16 @@ def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, p
 
 
 def collapse_log(biped: Biped, duration: float = 0.6, push: float = 300.0) -> SimLog:
-    """A short deterministic log needing no reference family: zero torques from a bent-knee
-    stance, a forward push of ``push`` [N] at the trunk COM from 0.1 s to 0.15 s, one touchdown.
+    """A short deterministic log needing no reference family, to check the viewer.
 
-    Meant for checking the viewer (``scripts/play.py --run collapse``, the browser test).
+    Zero torques from a bent-knee stance, a forward push of ``push`` [N] at the trunk COM
+    from 0.1 s to 0.15 s, one touchdown.  Meant for checking the viewer
+    (``scripts/play.py --run collapse``, the browser test).
+
+    Args:
+        biped: the robot.
+        duration: simulated time [s].
+        push: push magnitude [N]; 0 for none.
     """
     q1 = np.array([0.1, 0.2, -0.3, -0.35, 0.6])  # [rad]: trunk upright, swing foot 1.7 cm up
     sim = Simulator(biped, ConstantTorque(), (Push(push, 0.1, 0.05),) if push > 0 else ())

@@ -167,9 +167,13 @@ class BipedScene:
         """Draw the scene and send the whole playback as one meshcat animation.
 
         Args:
+            pb: the resampled run (``playback.resample``).
             play: start playing as soon as a browser shows it.
             arrow_scale: arrow length per newton of the run's largest push [m/N] (clamped
                 to [0.15, 0.8] m; the push is constant while it acts).
+
+        Returns:
+            The animation sent.
         """
         peak = float(np.max(np.linalg.norm(pb.push, axis=1)))
         self._add_static(pb, float(np.clip(peak * arrow_scale, 0.15, 0.8)))
@@ -192,8 +196,8 @@ class BipedScene:
             # a seek to frame k's time (rounded to float32 in three.js) then lands clearly after it.
             keys = [(0.0, flags[0]), (float(pb.n_frames - 1), flags[-1])]
             keys += [(k - 0.5, flags[k]) for k in np.flatnonzero(flags[1:] != flags[:-1]) + 1]
-            for k, value in keys:
-                with anim.at_frame(self.vis, k) as frame:
+            for key_frame, value in keys:
+                with anim.at_frame(self.vis, key_frame) as frame:
                     frame[f"/meshcat/{node}"].set_property("visible", "boolean", bool(value))
             self.vis[node].set_property("visible", bool(flags[0]))
         self.vis.set_animation(anim, play=play, repetitions=1)

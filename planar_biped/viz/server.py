@@ -43,6 +43,7 @@ class LoopbackBridge(ZMQWebSocketBridge):
         super().__init__(zmq_url=None, host=HOST)
 
     def make_app(self) -> tornado.web.Application:
+        """The bridge's tornado application, its ``listen`` bound to 127.0.0.1 whatever address it is given."""
         app = super().make_app()
         listen = app.listen
 
@@ -142,6 +143,13 @@ class LocalServer:
 
 
 def main(argv: list[str] | None = None) -> None:
+    """Run the bridge until SIGTERM, Ctrl-C or (with ``--parent``) the parent's exit.
+
+    Prints ``zmq_url=...`` and ``web_url=...`` lines on stdout for the client to read.
+
+    Args:
+        argv: command-line arguments (default ``sys.argv[1:]``).
+    """
     parser = argparse.ArgumentParser(description="meshcat server bound to 127.0.0.1")
     parser.add_argument("--parent", type=int, default=None, help="exit when this process (the client) exits")
     args = parser.parse_args(argv)
