@@ -99,6 +99,11 @@ def output_dir(text: str) -> Path:
     return _writable_dir(path, str(path))
 
 
+def optional_output_dir(text: str) -> Path | None:
+    """``output_dir``, or None for an empty string (an output the user switched off)."""
+    return output_dir(text) if text else None
+
+
 def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") -> None:
     """``--json PATH``: write ``what`` as JSON (the path checked before any work)."""
     parser.add_argument("--json", type=output_file, metavar="PATH", default=None, help=f"write {what} as JSON")

@@ -26,10 +26,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", type=cli.output_file, default=BIPED7_FAMILY,
                         help="family file to write (default: the package's)")
     cli.add_json_option(parser, "a machine-readable report")
-    parser.add_argument("--figures", type=str, default="figures",
+    parser.add_argument("--figures", type=cli.optional_output_dir, default="figures",
                         help="directory for figures 4-6 (default: %(default)s); '' to skip")
     args = parser.parse_args(argv)
-    figures = cli.output_dir(args.figures) if args.figures else None
+    figures = args.figures
 
     config = DEFAULT.gait
     biped = Biped()
