@@ -69,7 +69,7 @@ def test_no_module_uses_another_modules_private_names():
 
 
 def test_data_flows_one_way():
-    """model -> reference -> control -> sim -> experiments -> viz: no module imports a later layer."""
+    """Model -> reference -> control -> sim -> experiments -> viz: no module imports a later layer."""
     order = ["model", "reference", "control", "sim", "experiments", "viz"]
     offences = []
     for layer, name in enumerate(order):

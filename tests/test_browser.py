@@ -176,9 +176,12 @@ def _window(mask: np.ndarray, pixel: np.ndarray, half: int = 2) -> np.ndarray:
 
 
 def _check_drawn(page, scene: BipedScene, pb: Playback, frames: tuple[int, ...]) -> dict[str, int]:
-    """What the screenshots show at ``frames``: the robot where its links project, the camera on
-    the robot, the push arrow at the trunk's COM while it shows, the CoP marker under the stance
-    foot, and earlier footprints on the ground behind the robot."""
+    """What the screenshots show at ``frames``.
+
+    The robot where its links project, the camera on the robot, the push arrow at the trunk's
+    COM while it shows, the CoP marker under the stance foot, and earlier footprints on the
+    ground behind the robot.
+    """
     foot = scene.biped.foot
     counts: dict[str, int] = {}
     trunk_pixels = {}

@@ -73,9 +73,11 @@ def test_steady_walk_complies_and_never_adapts(walk, setup):
 
 @pytest.mark.slow
 def test_steady_walk_is_periodic(walk, setup):
-    """The post-impact state repeats every step, equals the optimal gait's initial state, and
-    a step lasts T* (p2_dot = 1).  Measured: q spread 5.7e-9 rad, dq spread 1.5e-5 rad/s;
-    vs the optimiser's initial state 2.8e-6 rad, 3.3e-5 rad/s; step time T* + 7e-7 s."""
+    """The post-impact state repeats every step, equals the gait's initial state; a step lasts T*.
+
+    Measured: q spread 5.7e-9 rad, dq spread 1.5e-5 rad/s; vs the optimiser's initial state
+    2.8e-6 rad, 3.3e-5 rad/s; step time T* + 7e-7 s (p2_dot = 1).
+    """
     _, family = setup
     Q = np.array([q for q, _ in walk.touchdown_states])
     D = np.array([dq for _, dq in walk.touchdown_states])
@@ -94,8 +96,11 @@ def test_steady_walk_is_periodic(walk, setup):
 
 @pytest.mark.slow
 def test_tracking_error_scales_as_dt_squared(walk, setup):
-    """Zero-order hold compensated to second order: error ~3e-6 rad at 1 kHz, < 1e-6 at 4 kHz,
-    ratio ~16 = 4^2.  Measured: 2.94e-6 rad, 1.84e-7 rad, ratio 16.0."""
+    """Zero-order hold compensated to second order: the tracking error scales as dt^2.
+
+    Error ~3e-6 rad at 1 kHz, < 1e-6 at 4 kHz, ratio ~16 = 4^2. Measured: 2.94e-6 rad,
+    1.84e-7 rad, ratio 16.0.
+    """
     biped, family = setup
     fine = replace(DEFAULT, sim=replace(DEFAULT.sim, dt=2.5e-4))
     walk4k = steady_walk(6, "both", config=fine, biped=biped, family=family)
@@ -112,8 +117,10 @@ def test_tracking_error_scales_as_dt_squared(walk, setup):
 
 # -- pure tracking ----------------------------------------------------------------------------
 def test_none_is_pure_tracking_through_a_push(setup):
-    """'none' never moves p: p1 = p1*, p2_dot = 1, p_ddot = 0 every tick, even through a push
-    it recovers from (50 N; the paper's limit is 55 N)."""
+    """'none' never moves p: p1 = p1*, p2_dot = 1, p_ddot = 0 every tick.
+
+    Even through a push it recovers from (50 N; the paper's limit is 55 N).
+    """
     biped, family = setup
     res = push_run(50.0, "none", biped=biped, family=family)
     c = res.log.controller
@@ -140,8 +147,10 @@ def test_adaptation_saves_a_push_pure_tracking_cannot(setup):
 # -- coarse push sweep ------------------------------------------------------------------------
 @pytest.mark.slow
 def test_coarse_push_sweep_orders_the_strategies():
-    """Coarse sweep (100 N grid, 25 N bisection, ~35 s).  Measured [N]: none 75, p1 475,
-    p2 550, both 1425 (paper: 55, 235, 450, 750): same order as the paper."""
+    """Coarse sweep (100 N grid, 25 N bisection, ~35 s): the paper's order of strategies.
+
+    Measured [N]: none 75, p1 475, p2 550, both 1425 (paper: 55, 235, 450, 750).
+    """
     cfg = Config(push=replace(DEFAULT.push, grid=100.0, resolution=25.0))
     res = push_sweep(config=cfg, lookahead=0)
     print("\nstrategy  max_N  first_failure_N  impulse_Ns  reason")
@@ -161,8 +170,10 @@ def test_coarse_push_sweep_orders_the_strategies():
 # -- the 600 N push (figure 7) ----------------------------------------------------------------
 def test_600N_push_is_recovered_by_a_faster_pace(push600, setup):
     """Paper: pace +40 %, step length +5 mm, back to nominal a step later.
+
     Measured: max pace 1.256 (+26 %), max p1 - p1* = +11.3 mm, nominal at the 2nd touchdown
-    after the push."""
+    after the push.
+    """
     _, family = setup
     res, log = push600, push600.log
     c = log.controller
@@ -213,9 +224,12 @@ def _switch_step_error(h, family):
 
 @pytest.mark.slow
 def test_hole_step_length_converges_smoothly(holes, setup):
-    """Measured: converges in 0.80 s, p1 ends 0.08 mm short of p1* + 0.10; tracking error 1.3e-5 rad
+    """The step length converges exponentially to its new reference with little tracking error.
+
+    Measured: converges in 0.80 s, p1 ends 0.08 mm short of p1* + 0.10; tracking error 1.3e-5 rad
     during the step that adapts, 3.3e-3 rad between impacts (the tail of the impact mismatch at
-    p1 != p1*, paper section 5.2), 1.3e-2 rad at impacts."""
+    p1 != p1*, paper section 5.2), 1.3e-2 rad at impacts.
+    """
     _, family = setup
     h = holes["reference"]
     switch_err = _switch_step_error(h, family)
@@ -236,8 +250,11 @@ def test_hole_step_length_converges_smoothly(holes, setup):
 
 @pytest.mark.slow
 def test_instant_switch_tracks_much_worse(holes, setup):
-    """Measured: instant 0.085 / 0.40 rad (between / at impacts) vs smooth 3.3e-3 / 1.3e-2 rad;
-    in the switching step 0.40 rad vs 1.3e-5 rad."""
+    """Switching p1 itself at once tracks far worse than moving the reference of (16).
+
+    Measured: instant 0.085 / 0.40 rad (between / at impacts) vs smooth 3.3e-3 / 1.3e-2 rad;
+    in the switching step 0.40 rad vs 1.3e-5 rad.
+    """
     _, family = setup
     smooth, instant = holes["reference"].tracking_error_rad, holes["instant"].tracking_error_rad
     s_sw, i_sw = _switch_step_error(holes["reference"], family), _switch_step_error(holes["instant"], family)

@@ -201,8 +201,11 @@ def test_relabel_velocity_is_consistent_with_positions(rng):
 
 @pytest.mark.parametrize("side", SIDES)
 def test_relabel_velocity_with_a_rotating_old_foot(biped, rng, side):
-    """The old stance foot may rotate after the impact (rate beta): the new q1 rates are then the
-    full model's joint rates of the landing leg, its ankle taking the landing foot flat and still."""
+    """The relabelled rates are the landing leg's joint rates, whatever the old foot does.
+
+    The old stance foot may rotate after the impact (rate beta): the new q1 rates are then the
+    full model's joint rates of the landing leg, its ankle taking the landing foot flat and still.
+    """
     model = biped.full
     new = other_side(side)
     for q1, dq1 in touchdown_states(rng, 4):

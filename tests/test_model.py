@@ -40,8 +40,11 @@ def leg_joints(side):
 
 
 def full_acceleration(biped, side, q, v, ddq1):
-    """Full-model acceleration with the joints' from ddq1 (swing ankle slaved) and the base's
-    from the stance sole's zero classical acceleration (x, z, pitch)."""
+    """Full-model acceleration for the stance model's ddq1.
+
+    The joints' from ddq1 (swing ankle slaved), the base's from the stance sole's zero
+    classical acceleration (x, z, pitch).
+    """
     model, data = biped.full, biped.full.createData()
     sole = model.getFrameId(f"{side}_sole")
     a = np.zeros(model.nv)
