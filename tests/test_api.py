@@ -195,3 +195,39 @@ def test_configurations_are_values():
     assert hash(cfg) != hash(DEFAULT) and cfg != DEFAULT
     with pytest.raises(AttributeError):
         cfg.control.omega_n = 10.0  # type: ignore[misc]
+
+
+@pytest.mark.parametrize("force, strategy, direction", [(600.0, "both", "forward"), (92.0, "none", "forward"),
+                                                        (300.0, "p2", 150.0), (1431.0, "both", "forward")])
+def test_resuming_the_saved_walk_is_exactly_a_run_from_rest(setup, force, strategy, direction):
+    """Sweeps resume every trial from one saved walk: the run after it must be bitwise the same."""
+    from planar_biped.experiments.closed_loop import walk_until
+    from planar_biped.experiments.push import protocol_push
+
+    biped, family = setup
+    t_push = protocol_push(force, family.T_star, direction).start
+    start = walk_until(biped, family, strategy, DEFAULT, t_push)
+    assert start.t <= t_push < start.t + DEFAULT.sim.dt
+    full = push_run(force, strategy, direction, biped=biped, family=family)
+    resumed = push_run(force, strategy, direction, biped=biped, family=family, start=start)
+    i0 = int(np.searchsorted(full.log.t, start.t))
+    assert resumed.log.t[0] == full.log.t[i0] == start.t
+    np.testing.assert_array_equal(resumed.log.q1, full.log.q1[i0:])
+    np.testing.assert_array_equal(resumed.log.controller["p"], full.log.controller["p"][i0:])
+    assert (resumed.recovered, resumed.reason, resumed.steps_after_push) == (full.recovered, full.reason,
+                                                                             full.steps_after_push)
+    assert resumed.physical_violation == full.physical_violation
+
+
+def test_a_controller_that_used_proxsuite_refuses_to_be_snapshotted(setup):
+    """ProxSuite's warm start cannot be saved, so only a controller that never called it can be resumed."""
+    biped, family = setup
+    ctrl = AdaptiveController(biped, family, "both")
+    assert ctrl.qp.pristine and ctrl.snapshot()
+    # x_ref = 0 violates x_1 <= -1: ProxSuite is called.
+    ctrl.qp.solve(np.zeros(2), np.tile([[1.0, 0.0]], (ctrl.qp.n_in, 1)), np.full(ctrl.qp.n_in, -1.0))
+    assert not ctrl.qp.pristine
+    with pytest.raises(ParameterError, match="snapshot"):
+        ctrl.snapshot()
+    with pytest.raises(ParameterError, match="restore"):
+        ctrl.restore(AdaptiveController(biped, family, "both").snapshot())

@@ -31,7 +31,7 @@ def test_qp_matches_exact_solution_and_kkt(n, rng):
         assert result.status == QPStatus.SOLVED
         exact = exact_qp(x_ref, C, d)
         np.testing.assert_allclose(result.x, exact, atol=1e-7)
-        kkt = qp.kkt_residual(x_ref, C, d)
+        kkt = qp.kkt_residual(result.x, x_ref, C, d)
         assert kkt["stationarity"] < 1e-7 and kkt["primal"] < 1e-8
         assert kkt["dual_sign"] < 1e-8 and kkt["complementarity"] < 1e-7
         checked += bool(np.any(C @ exact > d - 1e-9))
@@ -88,3 +88,28 @@ def test_bad_input(biped, family):
         ctrl.set_reference(0.9)
     with pytest.raises(ParameterError):
         ctrl.set_reference(float("nan"))
+
+
+def test_a_feasible_reference_is_the_exact_solution_without_calling_proxsuite(rng):
+    """The skip is exact: min ||x - x_ref|| over a convex set containing x_ref is x_ref."""
+    qp = AccelerationQP(2, 18)
+    for _ in range(30):
+        C = rng.normal(size=(18, 2))
+        x_ref = rng.normal(0.0, 0.1, 2)
+        d = C @ x_ref + rng.uniform(0.0, 1.0, 18)  # x_ref inside, some rows nearly active
+        result = qp.solve(x_ref, C, d)
+        assert result.status == QPStatus.SOLVED and result.iterations == 0
+        np.testing.assert_array_equal(result.x, x_ref)
+        np.testing.assert_allclose(exact_qp(x_ref, C, d), x_ref, atol=1e-12)
+        assert qp.kkt_residual(result.x, x_ref, C, d)["stationarity"] == 0.0
+
+
+def test_the_fallback_is_finite_even_when_the_slack_qp_fails():
+    """A slack QP that cannot converge (one iteration allowed) is retried cold, then falls back to x_ref."""
+    qp = AccelerationQP(1, 2)
+    qp.slack.settings.max_iter = 1
+    C, d = np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0])  # infeasible
+    result = qp.solve(np.array([3.0]), C, d)
+    assert result.status == QPStatus.RELAXED and not result.converged
+    assert np.all(np.isfinite(result.x)) and result.x[0] == 3.0
+    assert result.violation == pytest.approx(4.0)

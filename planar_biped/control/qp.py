@@ -33,16 +33,18 @@ class QPResult(NamedTuple):
     """Outcome of one solve of (17).
 
     Attributes:
-        x: chosen free components of p_ddot [m/s^2, 1/s].
+        x: chosen free components of p_ddot [m/s^2, 1/s]; always finite.
         status: ``QPStatus.SOLVED`` or ``QPStatus.RELAXED``.
-        iterations: ProxSuite iterations (both attempts when the warm start was retried cold).
+        iterations: ProxSuite iterations of the attempt that was kept (0 when x_ref was feasible).
         violation: largest violation of the QP's rows by x (0 when solved) [N or N m].
+        converged: False only when even the slack QP failed twice and x fell back to x_ref.
     """
 
     x: np.ndarray
     status: QPStatus
     iterations: int
     violation: float
+    converged: bool = True
 
 
 class AccelerationQP:
@@ -78,6 +80,12 @@ class AccelerationQP:
         self._d_slack = np.zeros(2 * n_in)
         self._slack_first = True
         self._lower = np.full(n_in, -_INF)
+        self._multipliers: np.ndarray | None = None
+
+    @property
+    def pristine(self) -> bool:
+        """True while ProxSuite has never been called (every solve so far was an exact skip)."""
+        return self._first and self._slack_first
 
     def _configure(self, qp: proxqp.dense.QP) -> None:
         qp.settings.eps_abs = self.EPS
@@ -92,7 +100,21 @@ class AccelerationQP:
         qp.settings.verbose = False
 
     def solve(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
-        """Solve (17) for this tick's rows; never raises on infeasibility (see ``QPResult.status``)."""
+        """Solve (17) for this tick's rows; never raises on infeasibility (see ``QPResult.status``).
+
+        When x_ref itself satisfies every row, it is the exact solution (the projection of a
+        feasible point onto the feasible set is the point itself) and ProxSuite is not called:
+        that is every tick of a nominal walk.
+
+        Args:
+            x_ref: the regulation (16) for the free components of p_ddot.
+            C: the rows of (15) (and the domain and pace barriers), C x <= d.
+            d: their right-hand sides.
+        """
+        if np.all(C @ x_ref <= d):
+            self._multipliers = np.zeros(self.n_in)  # no row active
+            return QPResult(x_ref.copy(), QPStatus.SOLVED, 0, 0.0)
+        self._multipliers = None
         g = -x_ref
         if self._first:
             self.qp.init(np.eye(self.n), g, None, None, C, self._lower, d)
@@ -113,8 +135,9 @@ class AccelerationQP:
 
     def _accept(self, C: np.ndarray, d: np.ndarray) -> bool:
         # ProxSuite's own primal residual is max(C x - d)_+ here (no equality rows).
-        info = self.qp.results.info
-        return info.status == proxqp.PROXQP_SOLVED and info.pri_res <= self.PRIMAL_TOL
+        res = self.qp.results
+        return (res.info.status == proxqp.PROXQP_SOLVED and res.info.pri_res <= self.PRIMAL_TOL
+                and bool(np.all(np.isfinite(res.x))))
 
     def _least_violating(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
         n = self.n
@@ -128,13 +151,28 @@ class AccelerationQP:
         else:
             self.slack.update(g=g, C=self._C_slack, u=self._d_slack, update_preconditioner=False)
         self.slack.solve()
+        if not self._slack_usable():
+            # A warm-started slack QP has been seen to diverge (x = NaN after 108,221
+            # iterations at a soft touchdown); from a cold start it converges.
+            self.slack.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.slack.solve()
+            self.slack.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         res = self.slack.results
-        x = res.x[:n].copy()
-        return QPResult(x, QPStatus.RELAXED, int(res.info.iter), float(np.max(C @ x - d, initial=0.0)))
+        converged = self._slack_usable()
+        # Never a non-finite p_ddot: if both attempts failed, fall back to the regulation itself.
+        x = res.x[:n].copy() if converged else x_ref.copy()
+        return QPResult(x, QPStatus.RELAXED, int(res.info.iter), float(np.max(C @ x - d, initial=0.0)), converged)
 
-    def kkt_residual(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> dict[str, float]:
-        """KKT residuals of the last solution of (17): stationarity, feasibility, sign, complementarity."""
-        x, z = self.qp.results.x, self.qp.results.z
+    def _slack_usable(self) -> bool:
+        res = self.slack.results
+        return res.info.status == proxqp.PROXQP_SOLVED and bool(np.all(np.isfinite(res.x)))
+
+    def kkt_residual(self, x: np.ndarray, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> dict[str, float]:
+        """KKT residuals of the solution x of the last ``solve`` (17): stationarity, feasibility, sign, complementarity.
+
+        The multipliers are ProxSuite's, or zero when x_ref was feasible and ProxSuite was skipped.
+        """
+        z = self.qp.results.z if self._multipliers is None else self._multipliers
         return {"stationarity": float(np.max(np.abs(x - x_ref + C.T @ z))),
                 "primal": float(np.max(C @ x - d, initial=0.0)),
                 "dual_sign": float(max(0.0, -np.min(z))),

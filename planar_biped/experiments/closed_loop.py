@@ -22,7 +22,7 @@ from ..errors import ParameterError
 from ..model.biped import Biped
 from ..model.state import State
 from ..reference.protocol import ReferenceFamily
-from ..sim.loop import Controller, StopRule, simulate
+from ..sim.loop import Controller, LoopState, StopRule, run_until, simulate
 from ..sim.plant import Plant
 from ..sim.rigid import RigidPlant
 from ..sim.types import Push, SimLog, Touchdown
@@ -78,7 +78,7 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
                     pushes: Sequence[Push] = (), stop: Callable[[Controller, float, int], bool] | None = None,
                     on_touchdown: Callable[[Controller, Touchdown, int], None] | None = None,
                     stop_on_fall: bool = False, controller_factory: ControllerFactory | None = None,
-                    plant: Plant | None = None) -> Run:
+                    plant: Plant | None = None, resume: LoopState | None = None) -> Run:
     """Walk from the preferred gait's initial state under ``strategy`` for at most ``duration`` [s].
 
     Args:
@@ -94,6 +94,8 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
         stop_on_fall: end the run at the first fall or scuff.
         controller_factory: builds the controller (default ``adaptive_controller``).
         plant: the physics engine (default the built-in ``RigidPlant``).
+        resume: continue from a point of the nominal walk saved by ``walk_until`` (same
+            strategy, settings and engine) instead of walking there again.
 
     Returns:
         The log, the controller in its final state and the touchdowns.
@@ -109,5 +111,18 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
 
     stop_rule: StopRule | None = (lambda t, n: stop(controller, t, n)) if stop else None
     log = simulate(biped, plant, controller, initial_state(family), duration, pushes,
-                   stop_on_fall=stop_on_fall, stop=stop_rule, on_touchdown=touched)
+                   stop_on_fall=stop_on_fall, stop=stop_rule, on_touchdown=touched, resume=resume)
     return Run(log, controller, touchdowns)
+
+
+def walk_until(biped: Biped, family: ReferenceFamily, strategy: str, config: Config, t: float,
+               controller_factory: ControllerFactory | None = None, plant: Plant | None = None) -> LoopState:
+    """The nominal walk from the preferred gait's initial state, saved at the period containing ``t`` [s].
+
+    A push starting at ``t`` changes nothing before that period, so every trial of a
+    maximum-push search (or of a robustness map's cell) can resume from this one walk
+    (``run_closed_loop(..., resume=...)``) and give exactly what a run from rest gives.
+    """
+    controller = (controller_factory or adaptive_controller)(biped, family, strategy, config)
+    plant = plant if plant is not None else rigid_plant(biped, config)
+    return run_until(plant, controller, initial_state(family), t)

@@ -19,6 +19,7 @@ from ..control.controller import check_strategy
 from ..errors import ParameterError
 from ..model.biped import Biped
 from ..reference.protocol import ReferenceFamily
+from ..sim.loop import LoopState
 from ..sim.plant import Plant
 from ..sim.types import Push, SimLog
 from .analysis import commanded_violation, simulated_violation
@@ -126,7 +127,8 @@ def protocol_push(force: float, T_star: float, direction: str | float = "forward
 def push_run(force: float, strategy: str = "both", direction: str | float = "forward", phase: float | None = None,
              duration: float | None = None, config: Config = DEFAULT, biped: Biped | None = None,
              family: ReferenceFamily | None = None, keep_log: bool = True,
-             controller_factory: ControllerFactory | None = None, plant: Plant | None = None) -> PushResult:
+             controller_factory: ControllerFactory | None = None, plant: Plant | None = None,
+             start: LoopState | None = None) -> PushResult:
     """One push during the walk, by the protocol, and its verdict.
 
     Args:
@@ -141,6 +143,8 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
         keep_log: keep the simulation log in the result.
         controller_factory: builds the controller (default: the paper's).
         plant: the physics engine (default: the built-in rigid plant).
+        start: the nominal walk saved at the push's start (``closed_loop.walk_until``), to
+            resume from instead of walking there again; the log then starts there.
 
     Raises:
         ParameterError: a non-physical push or an unknown strategy.
@@ -152,31 +156,46 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
     if biped is None or family is None:
         biped, family = load_setup(config=config)
     push = protocol_push(force, family.T_star, direction, phase, duration, config)
-    result = pushes_run([push], strategy, config, biped, family, keep_log, controller_factory, plant)
+    result = pushes_run([push], strategy, config, biped, family, keep_log, controller_factory, plant, start)
     result.direction = direction
     return result
 
 
 def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = DEFAULT, biped: Biped | None = None,
                family: ReferenceFamily | None = None, keep_log: bool = True,
-               controller_factory: ControllerFactory | None = None, plant: Plant | None = None) -> PushResult:
+               controller_factory: ControllerFactory | None = None, plant: Plant | None = None,
+               start: LoopState | None = None) -> PushResult:
     """Any pushes during the walk, and the verdict once the last one has ended.
 
+    Args:
+        pushes: the external forces (any start, duration and direction), unknown to the controller.
+        strategy: 'none', 'p1', 'p2' or 'both'.
+        config: every setting of the run.
+        biped: the robot (loaded with ``family`` by ``load_setup`` if either is missing).
+        family: the reference family.
+        keep_log: keep the simulation log in the result.
+        controller_factory: builds the controller (default: the paper's).
+        plant: the physics engine (default: the built-in rigid plant).
+        start: resume from this point of the nominal walk (``closed_loop.walk_until``),
+            which must lie before the first push starts.
+
     Raises:
-        ParameterError: no push, or an unknown strategy.
+        ParameterError: no push, an unknown strategy, or a start after the first push.
     """
     check_strategy(strategy)
     if not pushes:
         raise ParameterError("pushes_run needs at least one Push")
     if biped is None or family is None:
         biped, family = load_setup(config=config)
+    if start is not None and start.t > min(p.start for p in pushes):
+        raise ParameterError(f"the walk to resume from is at t = {start.t:.4f} s, after the first push starts")
     proto = config.push
     end = max(p.end for p in pushes)
     monitor = PushMonitor(biped, family.p1_star, proto, end)
     horizon = end + (proto.max_steps_after + 1) * 2.0 * family.T_star
     run = run_closed_loop(biped, family, strategy, config, horizon, pushes=pushes, stop=monitor.stop,
                           on_touchdown=monitor.on_touchdown, stop_on_fall=True,
-                          controller_factory=controller_factory, plant=plant)
+                          controller_factory=controller_factory, plant=plant, resume=start)
     log, ctrl = run.log, run.controller
     reason = monitor.reason
     fell = log.fell()

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Generator, Iterable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
@@ -19,8 +20,9 @@ from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
 from ..robots import BIPED7_FAMILY, BIPED7_URDF
-from .closed_loop import make_plant
-from .push import check_push_args, push_run
+from ..sim.loop import LoopState
+from .closed_loop import make_plant, walk_until
+from .push import check_push_args, protocol_push, push_run
 from .setup import load_setup
 
 #: The paper's maximum recoverable pushes (section 5.1) [N].
@@ -72,11 +74,25 @@ class Trial(NamedTuple):
 
 
 def run_trial(spec: TrialSpec) -> Trial:
-    """Run one trial in this process (or a worker)."""
+    """Run one trial in this process (or a worker).
+
+    The walk up to the push is the same for every force and direction, so it is simulated
+    once per process and setting (``walk_to_push``) and each trial resumes from it; the
+    result is the one a run from rest gives.
+    """
     biped, family = load_setup(spec.urdf, spec.family_path, spec.config)
+    start = walk_to_push(spec.urdf, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
-                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config))
+                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start)
     return Trial(res.force, res.recovered, res.reason, res.physical_violation)
+
+
+@lru_cache(maxsize=64)
+def walk_to_push(urdf: str, family_path: str, config: Config, engine: str, strategy: str, phase: float) -> LoopState:
+    """The nominal walk saved where the protocol's push at ``phase`` starts (cached per process)."""
+    biped, family = load_setup(urdf, family_path, config)
+    t = protocol_push(0.0, family.T_star, "forward", phase, None, config).start
+    return walk_until(biped, family, strategy, config, t, plant=make_plant(engine, biped, config))
 
 
 @dataclass

@@ -11,6 +11,7 @@ controller is asked again at the impact instant for the rest of that period.
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -65,59 +66,141 @@ StopRule = Callable[[float, int], bool]
 TouchdownHook = Callable[[Touchdown, State, int], None]
 
 
+@dataclass(frozen=True)
+class LoopState:
+    """Where a closed loop stands between two control periods: enough to resume it exactly.
+
+    Attributes:
+        t: the time the next period starts [s].
+        k: the index of the tick grid k * dt that period ends on is k + 1.
+        state: the plant's state at ``t``.
+        touchdowns: touchdowns so far.
+        fallen: whether a fall or scuff was reported.
+        plant: the plant's own ``snapshot()``.
+        controller: the controller's own ``snapshot()``.
+    """
+
+    t: float
+    k: int
+    state: State
+    touchdowns: int
+    fallen: bool
+    plant: Any
+    controller: Any
+
+
+class Resumable(Protocol):
+    """A plant or controller whose state can be saved and restored exactly (``LoopState``)."""
+
+    def snapshot(self) -> Any:
+        """Everything that determines what it does next."""
+        ...
+
+
 def simulate(biped: Biped, plant: Plant, controller: Controller, state: State, duration: float,
              pushes: Sequence[Push] = (), stop_on_fall: bool = False, stop: StopRule | None = None,
-             on_touchdown: TouchdownHook | None = None) -> SimLog:
-    """Run ``controller`` on ``plant`` from ``state`` for ``duration`` seconds.
+             on_touchdown: TouchdownHook | None = None, resume: LoopState | None = None) -> SimLog:
+    """Run ``controller`` on ``plant`` from ``state`` until ``duration`` seconds.
 
     Args:
         biped: the robot (its rows of (11) flag the simulated torques and wrench).
         plant: the physics engine (``plant.Plant``); its ``dt`` is the control period.
         controller: anything with ``torque(t, state)`` and ``on_impact(t, state)``.
-        state: initial single-support state, at t = 0.
-        duration: simulated time [s].
+        state: initial single-support state, at t = 0 (ignored when resuming).
+        duration: simulated time [s] (the run ends at t = duration, resumed or not).
         pushes: external forces, unknown to the controller.
         stop_on_fall: end the run at the first fall or scuff.
         stop: ends the run when it returns True (e.g. an experiment's verdict is known).
         on_touchdown: told about each touchdown after the controller.
+        resume: continue from this point of an earlier run (``run_until``) instead of t = 0;
+            plant and controller are restored from it, and the log starts there.
 
     Raises:
         ParameterError: a non-positive duration.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ParameterError(f"duration must be positive, got {duration}")
-    dt = plant.dt
-    n_ticks = int(round(duration / dt))
-    info = getattr(controller, "info", None)
     log = _LogBuilder()
-    plant.reset(state, pushes)
-    t, k, n_touchdowns, fallen = 0.0, 0, 0, False
+    at = _start(plant, controller, state, pushes, resume)
+    _loop(plant, controller, log, at, int(round(duration / plant.dt)), stop_on_fall, stop, on_touchdown, None)
+    G, g = biped.constraint_rows(0.0)
+    return log.build(at.state, G, g + VIOLATION_SLACK)
+
+
+def run_until(plant: Plant, controller: Controller, state: State, t_until: float,
+              pushes: Sequence[Push] = ()) -> LoopState:
+    """Run from ``state`` at t = 0 up to the period that contains ``t_until`` [s], and save the loop there.
+
+    Every run that differs from this one only by what happens from ``t_until`` on (a push
+    the controller does not know about, starting then) is identical up to that period;
+    ``simulate(..., resume=...)`` continues from the returned point exactly as an
+    uninterrupted run would. Plant and controller must provide ``snapshot()`` and
+    ``restore(snapshot)`` (``Resumable``).
+
+    Raises:
+        ParameterError: a negative ``t_until``.
+    """
+    if not (np.isfinite(t_until) and t_until >= 0):
+        raise ParameterError(f"t_until must be a non-negative time, got {t_until}")
+    at = _start(plant, controller, state, pushes, None)
+    _loop(plant, controller, _LogBuilder(), at, int(np.ceil(t_until / plant.dt)) + 1, False, None, None, t_until)
+    return LoopState(at.t, at.k, at.state, at.touchdowns, at.fallen, plant.snapshot(),  # type: ignore[attr-defined]
+                     controller.snapshot())  # type: ignore[attr-defined]
+
+
+@dataclass
+class _At:
+    """The loop's running position (a mutable LoopState without the snapshots)."""
+
+    t: float
+    k: int
+    state: State
+    touchdowns: int
+    fallen: bool
+
+
+def _start(plant: Plant, controller: Controller, state: State, pushes: Sequence[Push],
+           resume: LoopState | None) -> _At:
+    if resume is None:
+        plant.reset(state, pushes)
+        return _At(0.0, 0, state, 0, False)
+    plant.restore(resume.plant, pushes)  # type: ignore[attr-defined]
+    controller.restore(resume.controller)  # type: ignore[attr-defined]
+    return _At(resume.t, resume.k, resume.state, resume.touchdowns, resume.fallen)
+
+
+def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_ticks: int, stop_on_fall: bool,
+          stop: StopRule | None, on_touchdown: TouchdownHook | None, pause: float | None) -> None:
+    """The periods from ``at`` to tick ``n_ticks``; with ``pause``, stop before the period containing it."""
+    dt = plant.dt
+    info = getattr(controller, "info", None)
     torque = controller.torque
-    current = state
+    t, k, current = at.t, at.k, at.state
     while k < n_ticks:
         t_next = (k + 1) * dt
+        if pause is not None and t_next > pause:
+            break
         u = torque(t, current)
         step = plant.step(u, t_next)
         log.add(t, current, u, step, None if info is None else info())
-        fallen = fallen or any(e.kind in FALL_KINDS for e in step.events)
+        at.fallen = at.fallen or any(e.kind in FALL_KINDS for e in step.events)
         current = step.state
         if step.touchdown is not None:
             log.events.append(_touchdown_event(step.touchdown))
         log.events.extend(step.events)
         if step.touchdown is not None:
-            n_touchdowns += 1
+            at.touchdowns += 1
             controller.on_impact(step.t, current)
             if on_touchdown is not None:
-                on_touchdown(step.touchdown, current, n_touchdowns)
+                on_touchdown(step.touchdown, current, at.touchdowns)
             t = step.t
             if t_next - t <= 1e-12:
                 t, k = t_next, k + 1
         else:
             t, k = t_next, k + 1
-        if (fallen and stop_on_fall) or (stop is not None and stop(step.t, n_touchdowns)):
+        if (at.fallen and stop_on_fall) or (stop is not None and stop(step.t, at.touchdowns)):
             break
-    G, g = biped.constraint_rows(0.0)
-    return log.build(current, G, g + VIOLATION_SLACK)
+    at.t, at.k, at.state = t, k, current
 
 
 def _touchdown_event(td: Touchdown) -> Event:

@@ -111,6 +111,17 @@ class RigidPlant:
         self.peak = self.stance.heights(state.q1)[0]  # the swing foot's highest point this step [m]
         self.fallen = False
 
+    def snapshot(self) -> tuple:
+        """The plant's state, for ``sim.loop.run_until`` (pushes are not part of it)."""
+        return (self.t, self.side, self.x_sole, self.q.copy(), self.v.copy(), self.peak, self.fallen)
+
+    def restore(self, snapshot: tuple, pushes: Sequence[Push] = ()) -> None:
+        """Continue from a ``snapshot()``, with ``pushes`` to apply from then on."""
+        self.pushes = tuple(pushes)
+        self.t, self.side, self.x_sole, q, v, self.peak, self.fallen = snapshot
+        self.q, self.v = q.copy(), v.copy()
+        self.stance = self.biped.stance[self.side]
+
     def state(self) -> State:
         """The current state."""
         return State.unchecked(self.side, self.x_sole, STANCE_SIGN * self.q, STANCE_SIGN * self.v)
