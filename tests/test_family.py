@@ -136,3 +136,22 @@ def test_regeneration_reproduces_the_committed_family(biped, family):
     t = np.linspace(0.0, family.T_star, 21)
     for p1 in np.linspace(*family.domain[0], 5):
         np.testing.assert_allclose(fresh.positions(p1, t), family.positions(p1, t), atol=1e-4)
+
+
+def test_a_file_from_before_a_new_setting_reads_as_made_with_its_default(tmp_path, biped):
+    """Settings added later keep the old behaviour at their default: older files stay valid."""
+    import json
+
+    import numpy as np
+
+    data = dict(np.load(BIPED7_FAMILY, allow_pickle=False))
+    settings = json.loads(str(data["settings"]))
+    removed = settings["gait"].pop("tol")  # as if 'tol' had been added after this file was written
+    data["settings"] = np.array(json.dumps(settings))
+    old = tmp_path / "old.npz"
+    np.savez(old, **data)
+    family = load_family(old, biped)
+    assert family.p1_star == load_family(BIPED7_FAMILY, biped).p1_star
+    other = dataclasses.replace(DEFAULT.gait, tol=removed * 10)
+    with pytest.raises(FamilyError, match="gait.tol"):
+        load_family(old, biped, other)

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import json
 import zipfile
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
-from ..config import DEFAULT, GaitConfig
+from ..config import DEFAULT, ContactConfig, GaitConfig
 from ..errors import FamilyError
 from ..model.biped import Biped
 from ..robots import BIPED7_FAMILY
@@ -57,6 +58,16 @@ def save_family(family: Family, path: str | Path) -> Path:
     return path
 
 
+def _with_defaults(saved: dict) -> dict:
+    """The settings of a file, completed with the defaults of settings added since it was written.
+
+    A setting added to ``GaitConfig`` or ``ContactConfig`` keeps the old behaviour at its
+    default, so a file that predates it was made with that default; files stay readable.
+    """
+    defaults = json.loads(json.dumps({"gait": asdict(GaitConfig()), "contact": asdict(ContactConfig())}))
+    return {group: {**defaults.get(group, {}), **values} for group, values in saved.items()}
+
+
 def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
                 config: GaitConfig = DEFAULT.gait) -> Family:
     """Load a family saved by ``Family.save`` and check it was made for this robot and settings.
@@ -83,7 +94,7 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
         if urdf != biped.urdf_hash():
             raise FamilyError(f"family file {path} was made for another robot: URDF sha256 {urdf[:12]}... "
                               f"but {biped.urdf_path} has {biped.urdf_hash()[:12]}.... {_REGENERATE}")
-        saved = json.loads(str(data["settings"]))
+        saved = _with_defaults(json.loads(str(data["settings"])))
         wanted = settings_record(biped, config)
         if saved != wanted:
             diffs = [f"{group}.{key}: file {saved.get(group, {}).get(key)!r} vs now {value!r}"
