@@ -107,7 +107,9 @@ def exact_qp(x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> np.ndarray | No
             rows = list(active)
             A = C[rows]
             if k:
-                if np.linalg.matrix_rank(A) < k:
+                # A degenerate active set (dependent rows) is never needed: a subset of it
+                # with independent rows gives the same point.
+                if np.linalg.matrix_rank(A) < k or np.linalg.cond(A @ A.T) > 1e12:
                     continue
                 lam = np.linalg.solve(A @ A.T, A @ x_ref - d[rows])
                 if np.any(lam < -1e-12):

@@ -113,3 +113,38 @@ def test_the_fallback_is_finite_even_when_the_slack_qp_fails():
     assert result.status == QPStatus.RELAXED and not result.converged
     assert np.all(np.isfinite(result.x)) and result.x[0] == 3.0
     assert result.violation == pytest.approx(4.0)
+
+
+def test_on_impact_restarts_the_virtual_time_and_keeps_p1_and_the_rates(biped, family):
+    """At a touchdown p2 restarts at 0; p1 and p_dot carry on, advanced over the held p_ddot."""
+    ctrl = AdaptiveController(biped, family, "both")
+    p, dp, ddp, t0 = np.array([family.p1_star + 0.01, 0.37]), np.array([0.02, 1.1]), np.array([0.5, -2.0]), 0.8
+    ctrl.reset(p, dp, t=t0)
+    ctrl.ddp = ddp
+    h = 3e-4  # the impact falls inside the hold interval
+    ctrl.on_impact(t0 + h, State("right", 0.4, *family.initial_state()))
+    np.testing.assert_allclose(ctrl.p, [p[0] + h * dp[0] + 0.5 * h * h * ddp[0], 0.0], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(ctrl.dp, dp + h * ddp, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(ctrl.ddp, ddp)  # held until the next tick decides again
+    assert ctrl.t == t0 + h
+
+
+def test_parallel_rows_are_not_mistaken_for_infeasibility():
+    """Rows x >= 0.99999988 and x >= 1 are feasible, solution 1 (ProxSuite alone reports them infeasible)."""
+    qp = AccelerationQP(1, 3)
+    C, d = np.array([[-1.0], [-1.0], [1.0]]), np.array([-0.99999988, -1.0, 5.0])
+    result = qp.solve(np.array([0.0]), C, d)
+    assert result.status == QPStatus.SOLVED
+    np.testing.assert_allclose(result.x, [1.0], atol=1e-8)
+
+
+def test_merging_parallel_rows_keeps_the_feasible_set(rng):
+    from planar_biped.control.qp import merge_parallel_rows
+
+    C = np.array([[1.0, 0.0], [2.0, 0.0], [0.0, -1.0], [0.0, -3.0], [1.0, 1.0], [0.0, 0.0]])
+    d = np.array([1.0, 1.0, 0.5, 0.3, 4.0, 1.0])
+    Cm, dm, source = merge_parallel_rows(C, d)
+    assert list(source[:3]) == [1, 3, 4] and np.all(source[3:] == -1)  # the tightest of each group
+    assert Cm.shape == C.shape and np.sum(np.any(Cm != 0, axis=1)) == 3  # x1 <= .5, x2 >= -.1, x1 + x2 <= 4
+    for x in rng.uniform(-2.0, 2.0, (500, 2)):
+        assert np.all(C @ x <= d) == np.all(Cm @ x <= dm)

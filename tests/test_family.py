@@ -155,3 +155,18 @@ def test_a_file_from_before_a_new_setting_reads_as_made_with_its_default(tmp_pat
     other = dataclasses.replace(DEFAULT.gait, tol=removed * 10)
     with pytest.raises(FamilyError, match="gait.tol"):
         load_family(old, biped, other)
+
+
+def test_the_family_rebuilt_from_its_nine_gaits_is_the_committed_one(biped):
+    """Section 4.2's bullets applied to the committed gaits, without IPOPT, give the committed coefficients."""
+    from planar_biped.reference.fitting import build_family
+
+    committed = load_family(BIPED7_FAMILY, biped)
+    rebuilt = build_family(biped, committed.gaits[0], committed.gaits[1:], DEFAULT.gait)
+    scale = np.max(np.abs(committed.coefficients))
+    np.testing.assert_allclose(rebuilt.coefficients, committed.coefficients, rtol=0, atol=1e-9 * scale)
+    assert rebuilt.p1_star == committed.p1_star and rebuilt.T_star == committed.T_star
+    assert rebuilt.domain == committed.domain
+    # The fit is exact at p1*: the family reproduces the preferred gait (bullet 1).
+    t = np.linspace(0.0, committed.T_star, 50)
+    np.testing.assert_allclose(rebuilt.positions(rebuilt.p1_star, t), committed.gaits[0].q(t), atol=1e-10)

@@ -47,6 +47,39 @@ class QPResult(NamedTuple):
     converged: bool = True
 
 
+def merge_parallel_rows(C: np.ndarray, d: np.ndarray,
+                        tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The same feasible set {x: C x <= d} with parallel rows merged into the tightest one.
+
+    The result has the shape of (C, d): merged-away rows become 0 x <= INF, which constrain
+    nothing. Kept rows are scaled to unit norm.
+
+    Args:
+        C: rows (m, n).
+        d: right-hand sides (m,).
+        tol: rows whose unit directions differ by less than this are parallel [-].
+
+    Returns:
+        (C', d', source): source[k] is the original row that merged row k is (scaled), -1 for none.
+    """
+    norms = np.linalg.norm(C, axis=1)
+    Cn = C / np.where(norms > 0, norms, 1.0)[:, None]
+    dn = d / np.where(norms > 0, norms, 1.0)
+    C_out, d_out = np.zeros_like(C), np.full_like(d, _INF)
+    source = np.full(len(d), -1)
+    done = norms == 0
+    k = 0
+    for i in range(len(d)):
+        if done[i]:
+            continue
+        same = np.flatnonzero(~done & (np.max(np.abs(Cn - Cn[i]), axis=1) < tol))
+        tightest = same[np.argmin(dn[same])]
+        C_out[k], d_out[k], source[k] = Cn[tightest], dn[tightest], tightest
+        done[same] = True
+        k += 1
+    return C_out, d_out, source
+
+
 class AccelerationQP:
     """min ||x - x_ref||^2 s.t. C x <= d (17), built once, updated every tick.
 
@@ -95,6 +128,10 @@ class AccelerationQP:
         qp.settings.check_duality_gap = True
         qp.settings.eps_duality_gap_abs = self.EPS
         qp.settings.eps_duality_gap_rel = 0.0
+        # ProxSuite's default infeasibility threshold (1e-4) declares feasible problems with
+        # nearly parallel rows infeasible (found by the property tests: x >= 0.996, x >= 1);
+        # a false "infeasible" would fail a push that the controller actually handles.
+        qp.settings.eps_primal_inf = self.EPS
         qp.settings.max_iter = 100
         qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
         qp.settings.verbose = False
@@ -127,6 +164,18 @@ class AccelerationQP:
             # iterations on a QP with no active row); a cold start solves those in a few.
             self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
             self.qp.solve()
+            if not self._accept(C, d):
+                # ProxSuite's infeasibility test can be fooled by parallel rows (for one free
+                # component every row is parallel): rows x >= 0.99999988 and x >= 1 were
+                # declared infeasible. Merging them is an exact reformulation.
+                C_merged, d_merged, source = merge_parallel_rows(C, d)
+                self.qp.update(g=g, C=C_merged, u=d_merged, update_preconditioner=False)
+                self.qp.solve()
+                # The multipliers of the original rows: the kept row's, rescaled; none on the others.
+                kept = source >= 0
+                self._multipliers = np.zeros(self.n_in)
+                norms = np.linalg.norm(C[source[kept]], axis=1)
+                self._multipliers[source[kept]] = self.qp.results.z[kept] / norms
             self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             if not self._accept(C, d):
                 return self._least_violating(x_ref, C, d)

@@ -1,0 +1,159 @@
+"""The push verdict and the rule that ends a push run, pinned down unit by unit.
+
+Stub controllers expose exactly what ``PushMonitor`` reads (``p``, ``dp``, ``info()``), so each
+rule of docs/protocols.md is tested on its own; the end-to-end tests check the same rules on
+real runs. Tolerances come from the protocol's configuration, never from the code under test.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planar_biped.config import DEFAULT
+from planar_biped.control import QPStatus, TickInfo
+from planar_biped.experiments import COMPLIANCE_TOL, PushMonitor, is_nominal, load_setup, push_run
+from planar_biped.model import STANCE_SIGN
+from planar_biped.sim import Touchdown
+
+PROTO = DEFAULT.push
+P1_STAR = 0.42
+PUSH_END = 1.0
+
+
+@pytest.fixture(scope="module")
+def biped():
+    return load_setup()[0]
+
+
+class StubController:
+    """What the monitor reads of a controller: p, dp and this tick's TickInfo."""
+
+    def __init__(self, p1: float = P1_STAR, pace: float = 1.0, status: int = QPStatus.SOLVED,
+                 commanded: np.ndarray | None = None):
+        self.p = np.array([p1, 0.1])
+        self.dp = np.array([0.0, pace])
+        self.status = status
+        self.commanded = commanded
+
+    def info(self) -> TickInfo:
+        return TickInfo((self.p[0], self.p[1]), (0.0, self.dp[1]), (0.0, 0.0), self.status, self.commanded)
+
+
+def standing_command(biped) -> np.ndarray:
+    """A commanded [lambda; u'] well inside (11): the robot's weight on mid-foot, no torque."""
+    weight = biped.mass * biped.gravity
+    mid = 0.5 * (biped.foot.heel_x + biped.foot.toe_x)
+    return np.concatenate([[0.0, weight, -mid * weight], np.zeros(5) * STANCE_SIGN])
+
+
+def touchdown(t: float) -> Touchdown:
+    return Touchdown(t, "left", P1_STAR)
+
+
+# -- back at nominal: two-sided in p1 and in the pace -----------------------------------------
+@pytest.mark.parametrize("offset", [-0.5, 0.5])
+def test_nominal_within_the_tolerances_on_either_side(offset):
+    assert is_nominal(P1_STAR + offset * PROTO.p1_tol, 1.0, P1_STAR, PROTO)
+    assert is_nominal(P1_STAR, 1.0 + offset * PROTO.pace_tol, P1_STAR, PROTO)
+
+
+@pytest.mark.parametrize("offset", [-1.5, 1.5])
+def test_not_nominal_beyond_the_tolerances_on_either_side(offset):
+    assert not is_nominal(P1_STAR + offset * PROTO.p1_tol, 1.0, P1_STAR, PROTO)
+    assert not is_nominal(P1_STAR, 1.0 + offset * PROTO.pace_tol, P1_STAR, PROTO)
+    assert not is_nominal(P1_STAR + offset * PROTO.p1_tol, 1.0 + offset * PROTO.pace_tol, P1_STAR, PROTO)
+
+
+# -- when a run ends ----------------------------------------------------------------------------
+def test_a_run_ends_at_exactly_the_second_consecutive_nominal_touchdown_after_the_push(biped):
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    ctrl = StubController(commanded=standing_command(biped))
+    for t in (0.5, PUSH_END):  # before the push ends (and at its very end): they do not count
+        monitor.on_touchdown(ctrl, touchdown(t), 1)
+        assert monitor.steps_after == 0 and not monitor.stop(ctrl, t, 1)
+    monitor.on_touchdown(ctrl, touchdown(1.2), 2)
+    assert monitor.steps_after == 1 and not monitor.stop(ctrl, 1.2, 2)
+    monitor.on_touchdown(ctrl, touchdown(1.6), 3)
+    assert monitor.steps_after == 2 and monitor.stop(ctrl, 1.6, 3)
+    assert monitor.reason is None  # ended because it recovered, not because it failed
+
+
+def test_a_non_nominal_touchdown_restarts_the_count(biped):
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    nominal = StubController(commanded=standing_command(biped))
+    off = StubController(p1=P1_STAR + 2 * PROTO.p1_tol, commanded=standing_command(biped))
+    for k, ctrl in enumerate((nominal, off, nominal), start=1):
+        monitor.on_touchdown(ctrl, touchdown(PUSH_END + 0.4 * k), k)
+        assert not monitor.stop(ctrl, PUSH_END + 0.4 * k, k)
+    monitor.on_touchdown(nominal, touchdown(PUSH_END + 1.6), 4)
+    assert monitor.stop(nominal, PUSH_END + 1.6, 4) and monitor.streak == 2
+
+
+def test_a_run_ends_at_the_step_limit_if_never_nominal(biped):
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    off = StubController(pace=1.0 + 2 * PROTO.pace_tol, commanded=standing_command(biped))
+    for k in range(1, PROTO.max_steps_after):
+        monitor.on_touchdown(off, touchdown(PUSH_END + 0.4 * k), k)
+        assert not monitor.stop(off, PUSH_END + 0.4 * k, k)
+    monitor.on_touchdown(off, touchdown(PUSH_END + 0.4 * PROTO.max_steps_after), PROTO.max_steps_after)
+    assert monitor.stop(off, 9.9, PROTO.max_steps_after) and monitor.steps_after == PROTO.max_steps_after
+    assert monitor.reason is None  # the run ends; push_run then reports "not back to nominal"
+
+
+# -- what fails a run ---------------------------------------------------------------------------
+def test_a_relaxed_qp_ends_the_run_with_its_own_reason(biped):
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    assert monitor.stop(StubController(status=QPStatus.RELAXED, commanded=standing_command(biped)), 1.1, 2)
+    assert monitor.reason.startswith("QP (17) infeasible at t=1.100 s")
+
+
+def test_a_commanded_violation_ends_the_run_with_its_own_reason(biped):
+    G, g = biped.constraint_rows_rnea(0.0)
+    command = standing_command(biped)
+    row = 12  # unilaterality: -f_n <= -f_min
+    for excess, fails in ((0.5 * COMPLIANCE_TOL, False), (2.0 * COMPLIANCE_TOL, True)):
+        c = command.copy()
+        c[1] = DEFAULT.contact.min_normal_force - excess  # f_n just below its bound
+        c[2] = -0.5 * (biped.foot.heel_x + biped.foot.toe_x) * c[1]  # the CoP stays mid-foot
+        assert G[row] @ c - g[row] == pytest.approx(excess)
+        monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+        assert monitor.stop(StubController(commanded=c), 1.1, 2) is fails
+        assert (monitor.reason is not None) is fails
+    assert monitor.reason.startswith("commanded u/wrench violate (11)")
+
+
+def test_a_relaxed_qp_is_reported_before_the_violation_it_leads_to(biped):
+    bad = standing_command(biped)
+    bad[1] = -1.0  # pulling on the ground
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    assert monitor.stop(StubController(status=QPStatus.RELAXED, commanded=bad), 1.1, 2)
+    assert monitor.reason.startswith("QP (17) infeasible") and "breaks (11) by" in monitor.reason
+
+
+# -- the same rules on real runs ----------------------------------------------------------------
+def test_a_small_push_ends_two_nominal_touchdowns_after_it():
+    biped, family = load_setup()
+    res = push_run(20.0, "both", biped=biped, family=family)
+    end = res.pushes[0].end
+    after = [e.t for e in res.log.touchdowns() if e.t > end]
+    assert res.recovered and res.steps_after_push == 2 == len(after)
+    assert res.log.t[-1] < after[-1] <= res.log.t[-1] + DEFAULT.sim.dt  # the run stopped right there
+
+
+def test_p1_off_nominal_on_either_side_fails_a_real_run():
+    """Ended one step after the push, a forward push leaves p1 above p1*, a backward one below.
+
+    Only the step length decides here (the pace tolerance is opened up): both runs must fail,
+    which a one-sided check of |p1 - p1*| would not do.
+    """
+    biped, family = load_setup()
+    early = replace(DEFAULT, push=replace(DEFAULT.push, max_steps_after=1, pace_tol=1.0))
+    tol = early.push.p1_tol
+    forward = push_run(300.0, "both", "forward", config=early, biped=biped, family=family)
+    backward = push_run(200.0, "both", "backward", config=early, biped=biped, family=family)
+    assert forward.p1_final > family.p1_star + tol and backward.p1_final < family.p1_star - tol
+    for res in (forward, backward):
+        assert not res.recovered and res.reason.startswith("not back to nominal after 1 steps")
