@@ -1,4 +1,10 @@
-"""What every command-line script shares: parsing, one-line errors, output paths, JSON.
+"""What every command-line script shares: parsing, one-line errors, output paths, settings, JSON.
+
+Every script takes the configuration options of ``add_config_options``: ``--config FILE.toml``,
+``--set section.field=value`` (repeatable, applied after the file) and ``--print-config``;
+the parser resolves them into ``args.config`` (a ``config.Config``) and checks, before any
+work, that the reference family was made for those settings. ``write_json`` adds to each
+report the ``provenance`` of ``report_provenance``.
 
 Scripts import this module first: on import it limits BLAS to one thread per process
 (unless the environment already says otherwise). Every matrix of the control loop is tiny,
@@ -17,27 +23,95 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import shlex  # noqa: E402
 import sys  # noqa: E402
-from collections.abc import Callable  # noqa: E402
+from collections.abc import Callable, Sequence  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any, NoReturn  # noqa: E402
 
-from .errors import PlanarBipedError  # noqa: E402
+from . import config_io  # noqa: E402
+from .config import Config  # noqa: E402
+from .errors import ConfigError, FamilyError, FamilySettingsError, PlanarBipedError  # noqa: E402
+from .robots import BIPED7_FAMILY  # noqa: E402
 
 #: The adaptation strategies, as the scripts accept them (``control.STRATEGIES``).
 STRATEGIES = ("none", "p1", "p2", "both")
+#: The engine a script runs when it has no ``--engine`` (``experiments.closed_loop.PLANTS``).
+BUILTIN_ENGINE = "rigid"
+
+#: Which reference family a script will load, given its parsed arguments (None: none).
+FamilyOf = Callable[[argparse.Namespace], "str | Path | None"]
+
+
+def script_family(args: argparse.Namespace) -> Path:
+    """The family a script loads: its ``--family`` if it has one, else the package's."""
+    return Path(getattr(args, "family", None) or BIPED7_FAMILY)
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors (no usage dump): ``prog: error: ... (see --help)``, exit status 2."""
+    """argparse with one-line errors (no usage dump): ``prog: error: ... (see --help)``, exit status 2.
+
+    With ``add_config_options``, ``parse_args`` also resolves the configuration into
+    ``args.config`` and checks the reference family against it (see ``resolve_config``).
+    """
 
     def __init__(self, *args: Any, **kwargs: Any):
         kwargs.setdefault("formatter_class", argparse.ArgumentDefaultsHelpFormatter)
         super().__init__(*args, **kwargs)
+        self.family_of: FamilyOf | None = None
+        self.takes_config = False
+        #: The command line as parsed (for the provenance of the results).
+        self.command: list[str] = [self.prog]
 
     def error(self, message: str) -> NoReturn:
         """Print ``message`` on one line and exit with status 2."""
         self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+    def parse_args(self, args: Sequence[str] | None = None,  # type: ignore[override]
+                   namespace: argparse.Namespace | None = None) -> argparse.Namespace:
+        """``argparse.ArgumentParser.parse_args``, then ``resolve_config`` if the parser takes the config options."""
+        self.command = [self.prog, *(sys.argv[1:] if args is None else args)]
+        parsed = super().parse_args(args, namespace)
+        if self.takes_config:
+            parsed.config = self.resolve_config(parsed)
+        return parsed
+
+    def resolve_config(self, args: argparse.Namespace) -> Config:
+        """The configuration of ``--config`` and ``--set``; handles ``--print-config``; checks the family.
+
+        Every problem is one line and exit status 2, before any work: an unknown setting, a
+        wrong value, a malformed file, or a reference family made for other gait or contact
+        settings (with the ``optimize_gaits.py`` command that makes one for these).
+        """
+        try:
+            config = config_io.resolve(args.config_file, args.settings)
+        except ConfigError as exc:
+            self.error(str(exc))
+        if args.print_config:
+            sys.stdout.write(config_io.to_toml(config))
+            self.exit(0)
+        family = None if self.family_of is None else self.family_of(args)
+        if family is not None:
+            from .experiments import load_setup
+
+            try:
+                load_setup(family_path=str(family), config=config)
+            except FamilySettingsError as exc:
+                self.error(self._family_advice(args, exc))
+            except FamilyError as exc:
+                self.error(str(exc))
+        return config
+
+    def _family_advice(self, args: argparse.Namespace, exc: FamilySettingsError) -> str:
+        given = [f"{key} = {config_io.toml_value(was)}, not {config_io.toml_value(now)}"
+                 for key, was, now in exc.differences]
+        options = (["--config", str(args.config_file)] if args.config_file is not None else []) + [
+            part for assignment in args.settings for part in ("--set", assignment)]
+        make = shlex.join(["python", "scripts/optimize_gaits.py", *options])
+        where = (f"`{make} --out FAMILY.npz`, then pass --family FAMILY.npz" if "family" in vars(args)
+                 else f"`{make}` (it rewrites the package's family file)")
+        return (f"the reference family {exc.path} was made with {', '.join(given) or 'other settings'}; "
+                f"make one for these settings first: {where}")
 
 
 def number(kind: str, low: float, inclusive: bool = True, high: float | None = None) -> Callable[[str], float]:
@@ -104,14 +178,66 @@ def optional_output_dir(text: str) -> Path | None:
     return output_dir(text) if text else None
 
 
+def add_config_options(parser: Parser, family: FamilyOf | None = script_family) -> None:
+    """``--config FILE.toml``, ``--set section.field=value`` (repeatable) and ``--print-config``.
+
+    ``parser.parse_args`` then returns the resolved configuration as ``args.config``
+    (``config.DEFAULT``, then the file, then each ``--set`` in order) and checks it before any
+    work starts.
+
+    Args:
+        parser: the script's parser.
+        family: which reference family the script loads, from its parsed arguments (None:
+            none for these arguments), so that it is checked against the gait and contact
+            settings; None for a script that loads no family.
+    """
+    group = parser.add_argument_group("settings (every default is in planar_biped/config.py)")
+    group.add_argument("--config", dest="config_file", type=Path, metavar="FILE.toml", default=None,
+                       help="settings from a TOML file: any subset of the sections and fields, e.g. "
+                            "[control] omega_n = 30")
+    group.add_argument("--set", dest="settings", action="append", default=[], metavar="SECTION.FIELD=VALUE",
+                       help="change one setting, e.g. --set control.omega_n=30 (repeatable; after --config)")
+    group.add_argument("--print-config", action="store_true",
+                       help="print the resolved settings as TOML (a file --config reads back) and exit")
+    parser.takes_config = True
+    parser.family_of = family
+
+
 def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") -> None:
-    """``--json PATH``: write ``what`` as JSON (the path checked before any work)."""
-    parser.add_argument("--json", type=output_file, metavar="PATH", default=None, help=f"write {what} as JSON")
+    """``--json PATH``: write ``what`` as JSON, with its provenance (the path checked before any work)."""
+    parser.add_argument("--json", type=output_file, metavar="PATH", default=None,
+                        help=f"write {what} as JSON, with what made them (settings, versions, hashes)")
 
 
-def write_json(path: Path | None, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None)."""
+def report_provenance(parser: Parser, args: argparse.Namespace, biped: Any = None, family: Any = None,
+                      engine: str | None = None) -> dict[str, Any]:
+    """The provenance of a script's results (``provenance.provenance``) with its command line.
+
+    Args:
+        parser: the script's parser (it knows the command line it parsed).
+        args: the parsed arguments; ``args.config`` is recorded, and ``args.engine`` if the
+            script has that option.
+        biped: the robot the results were made with.
+        family: the reference family (a ``Family`` or its path).
+        engine: the physics engine (default: ``args.engine``, else ``BUILTIN_ENGINE``).
+    """
+    from .provenance import provenance
+
+    engine = engine or getattr(args, "engine", None) or BUILTIN_ENGINE
+    return provenance(getattr(args, "config", None), biped, family, engine, command=parser.command)
+
+
+def write_json(path: Path | None, payload: dict[str, Any], provenance: dict[str, Any] | None = None) -> None:
+    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None).
+
+    Args:
+        path: the file (checked by ``output_file``), or None.
+        payload: the results.
+        provenance: what made them (``report_provenance``), written under ``"provenance"``.
+    """
     if path is not None:
+        if provenance is not None:
+            payload = {**payload, "provenance": provenance}
         path.write_text(json.dumps(payload, indent=2, default=_plain) + "\n", encoding="utf-8")
 
 

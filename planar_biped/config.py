@@ -4,17 +4,218 @@ Robot geometry and inertia are *not* here: they live in the robot's URDF
 (``planar_biped/robots/biped7.urdf``) and are read through Pinocchio. What is here are the
 choices the paper leaves open (friction, margins, gains, protocol numbers), each with its
 unit; ``docs/modelling.md`` and ``docs/protocols.md`` give their sources and reasons. Change a
-default by building a new object, e.g. ``Config(contact=ContactConfig(mu=0.5))``; nothing
-else in the library hard-codes these numbers.
+default by building a new object, e.g. ``Config(contact=ContactConfig(mu=0.5))``, or from a
+script's command line (``--set contact.mu=0.5``, ``--config FILE.toml``: ``config_io``);
+nothing else in the library hard-codes these numbers.
+
+How to add a setting (the command line, TOML files, ``--print-config`` and the provenance of
+every result pick it up with no other change):
+
+- a field of a section: ``name: type = setting(default, "unit", ge=..., gt=..., le=..., lt=...)``
+  and a line ``name: what it is [unit].`` under ``Attributes:`` in the section's docstring.
+  Supported types: ``float``, ``int``, ``bool``, ``str``, ``Literal[...]``, ``tuple[float, ...]``,
+  ``tuple[float, float]`` and any of them ``| None`` (spelt ``"none"`` in TOML). The bounds
+  (all optional) apply to each number; ``min_items=`` and ``increasing=True`` constrain tuples.
+  A dimensionless number has the unit ``"-"``; booleans and strings take none.
+- a section: a frozen dataclass deriving from ``Section``, and a field of ``Config`` whose
+  name is the section's name on the command line (``[name]`` in TOML).
+
+Values are checked when an object is built (``Section.__post_init__``): a wrong type or an
+out-of-range value raises ``ConfigError`` with one line naming the setting, its unit and the
+allowed range, from Python exactly as from the command line. Integers are accepted for
+floats and lists for tuples (stored as float and tuple, so configurations stay hashable).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+import numbers
+import types
+import typing
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal, TypeVar
+
+from .errors import ConfigError
+
+T = TypeVar("T")
+
+#: The metadata keys of ``setting`` (a field's unit and the constraints on its value).
+BOUNDS = ("ge", "gt", "le", "lt")
+
+
+def setting(default: T, unit: str = "", *, ge: float | None = None, gt: float | None = None,
+            le: float | None = None, lt: float | None = None, min_items: int | None = None,
+            increasing: bool = False) -> T:
+    """A documented field of a section: its default, unit and allowed range.
+
+    Args:
+        default: the default value (immutable: a number, a bool, a string, a tuple or None).
+        unit: the unit, as written in the docstring's ``[...]``; ``"-"`` when dimensionless.
+        ge: each number must be >= ``ge``.
+        gt: each number must be > ``gt``.
+        le: each number must be <= ``le``.
+        lt: each number must be < ``lt``.
+        min_items: a tuple holds at least this many numbers.
+        increasing: a tuple's numbers are strictly increasing.
+
+    Returns:
+        A ``dataclasses.field`` (typed as the default, so that annotations stay exact).
+    """
+    meta = {"unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "min_items": min_items, "increasing": increasing}
+    return field(default=default, metadata=meta)
+
+
+def _range_text(meta: typing.Mapping[str, Any]) -> str:
+    """'> 0', 'in [0, 1)', ... or '' when unbounded."""
+    lo = ("[", meta["ge"]) if meta.get("ge") is not None else ("(", meta["gt"]) if meta.get("gt") is not None else None
+    hi = ("]", meta["le"]) if meta.get("le") is not None else (")", meta["lt"]) if meta.get("lt") is not None else None
+    if lo and hi:
+        return f"in {lo[0]}{lo[1]:g}, {hi[1]:g}{hi[0]}"
+    if lo:
+        return f"{'>=' if lo[0] == '[' else '>'} {lo[1]:g}"
+    if hi:
+        return f"{'<=' if hi[0] == ']' else '<'} {hi[1]:g}"
+    return ""
+
+
+def describe(hint: Any, meta: typing.Mapping[str, Any]) -> str:
+    """What a field accepts, in words, e.g. ``a number > 0 [rad/s]`` (for errors and ``--print-config``)."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    unit = meta.get("unit") or ""
+    unit_text = f" [{unit}]" if unit and unit != "-" else ""
+    bounds = _range_text(meta)
+    if origin in (typing.Union, types.UnionType):
+        inner = [a for a in args if a is not type(None)]
+        return f'{describe(inner[0], meta)} or "none"'
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in args)
+    if origin is tuple:
+        if len(args) == 2 and args[1] is Ellipsis:
+            count = f"at least {meta['min_items']} " if meta.get("min_items") else ""
+            what = f"a list of {count}{_kind(args[0])}s"
+        else:
+            what = f"a list of {len(args)} {_kind(args[0])}s"
+        extra = [f"each {bounds}" if bounds else "", "increasing" if meta.get("increasing") else ""]
+        extra_text = ", ".join(e for e in extra if e)
+        return what + unit_text + (f", {extra_text}" if extra_text else "")
+    if hint is bool:
+        return "true or false"
+    if hint is str:
+        return "a string"
+    return f"{'an' if hint is int else 'a'} {_kind(hint)}" + (f" {bounds}" if bounds else "") + unit_text
+
+
+def _kind(hint: Any) -> str:
+    return {float: "number", int: "integer", str: "string", bool: "boolean"}.get(hint, getattr(hint, "__name__", "?"))
+
+
+class _Mismatch(Exception):
+    """A value does not fit a field (caught by ``_check_field``, which raises the ConfigError)."""
+
+
+def _coerce(hint: Any, value: Any) -> Any:
+    """``value`` as the type ``hint`` names (int -> float, list -> tuple), or raise _Mismatch."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        if type(None) in args and (value is None or (isinstance(value, str) and value.lower() == "none")):
+            return None
+        inner = [a for a in args if a is not type(None)]
+        if len(inner) != 1:
+            raise TypeError(f"unsupported setting type {hint}: one type or one type | None")
+        return _coerce(inner[0], value)
+    if origin is Literal:
+        if value in args and not isinstance(value, bool):
+            return value
+        raise _Mismatch
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise _Mismatch
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_coerce(args[0], v) for v in value)
+        if len(value) != len(args):
+            raise _Mismatch
+        return tuple(_coerce(a, v) for a, v in zip(args, value, strict=True))
+    if hint is bool:
+        if isinstance(value, bool):
+            return value
+        raise _Mismatch
+    if hint is int:
+        if isinstance(value, numbers.Integral) and not isinstance(value, bool):
+            return int(value)
+        raise _Mismatch
+    if hint is float:
+        if isinstance(value, numbers.Real) and not isinstance(value, bool) and math.isfinite(value):
+            return float(value)
+        raise _Mismatch
+    if hint is str:
+        if isinstance(value, str):
+            return value
+        raise _Mismatch
+    raise TypeError(f"unsupported setting type {hint}; see the module docstring of planar_biped.config")
+
+
+def _in_range(value: Any, meta: typing.Mapping[str, Any]) -> bool:
+    numbers_ = [v for v in (value if isinstance(value, tuple) else (value,))
+                if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    for v in numbers_:
+        if ((meta.get("ge") is not None and not v >= meta["ge"]) or (meta.get("gt") is not None and not v > meta["gt"])
+                or (meta.get("le") is not None and not v <= meta["le"])
+                or (meta.get("lt") is not None and not v < meta["lt"])):
+            return False
+    if isinstance(value, tuple):
+        if meta.get("min_items") and len(value) < meta["min_items"]:
+            return False
+        if meta.get("increasing") and any(b <= a for a, b in zip(value, value[1:], strict=False)):
+            return False
+    return True
+
+
+_HINTS: dict[type, dict[str, Any]] = {}
+
+
+def type_hints(cls: type) -> dict[str, Any]:
+    """The resolved annotations of a dataclass (``typing.get_type_hints``, once per class)."""
+    if cls not in _HINTS:
+        _HINTS[cls] = typing.get_type_hints(cls)
+    return _HINTS[cls]
+
+
+def setting_key(cls: type, name: str) -> str:
+    """``section.field`` as the command line spells it, e.g. ``control.omega_n`` (``Class.field`` outside Config)."""
+    hints = type_hints(Config)
+    for f in fields(Config):
+        if hints[f.name] is cls:
+            return f"{f.name}.{name}"
+    return f"{cls.__name__}.{name}"
 
 
 @dataclass(frozen=True)
-class ContactConfig:
+class Section:
+    """Base of the configuration's sections: validates and normalises every field on construction.
+
+    Raises:
+        ConfigError: a field of the wrong type, or out of its range (one line: the setting, what
+            it accepts with its unit and range, and the value given).
+    """
+
+    def __post_init__(self) -> None:
+        hints = type_hints(type(self))
+        for f in fields(self):
+            value = getattr(self, f.name)
+            try:
+                coerced = _coerce(hints[f.name], value)
+                ok = _in_range(coerced, f.metadata)
+            except _Mismatch:
+                ok = False
+            if not ok:
+                raise ConfigError(f"{setting_key(type(self), f.name)} must be {describe(hints[f.name], f.metadata)}, "
+                                  f"got {value!r}")
+            if coerced is not value:
+                object.__setattr__(self, f.name, coerced)  # frozen: normalise in place, once
+
+
+@dataclass(frozen=True)
+class ContactConfig(Section):
     """Contact and actuation limits, the inequalities (9)-(10).
 
     Attributes:
@@ -24,13 +225,13 @@ class ContactConfig:
         min_normal_force: Smallest admissible normal force [N] (unilaterality).
     """
 
-    mu: float = 0.7
-    torque_limit: float | None = None
-    min_normal_force: float = 0.0
+    mu: float = setting(0.7, "-", gt=0.0)
+    torque_limit: float | None = setting(None, "N m", gt=0.0)
+    min_normal_force: float = setting(0.0, "N", ge=0.0)
 
 
 @dataclass(frozen=True)
-class GaitConfig:
+class GaitConfig(Section):
     """Offline optimisation of one periodic step (section 4.2).
 
     Attributes:
@@ -40,26 +241,28 @@ class GaitConfig:
         clearance: Peak of the swing-foot clearance profile ``clearance * 4 s (1 - s)`` [m].
         n_nodes: Collocation nodes at which the path constraints are enforced [-].
         check_factor: The dense check uses ``check_factor`` times more points [-].
-        step_lengths: The eight fixed-duration gaits' step lengths [m].
+        step_lengths: The eight fixed-duration gaits' step lengths [m] (at least four, since
+            the 4th-degree fit in p1 needs five distinct step lengths with p1*).
         touchdown_speed_cap: Optional cap on the landing foot's horizontal speed [m/s].
         cost_per_metre: Use int(sum u^2) / L instead of int(sum u^2) (an option, off).
         tol: IPOPT tolerance and the dense-check tolerance on violations [-].
     """
 
-    speed: float = 1.0
-    cop_margin: float = 0.02
-    trunk_limit: float = 0.5235987755982988
-    clearance: float = 0.02
-    n_nodes: int = 40
-    check_factor: int = 10
-    step_lengths: tuple[float, ...] = (0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.65)
-    touchdown_speed_cap: float | None = None
-    cost_per_metre: bool = False
-    tol: float = 1e-8
+    speed: float = setting(1.0, "m/s", gt=0.0)
+    cop_margin: float = setting(0.02, "m", ge=0.0)
+    trunk_limit: float = setting(0.5235987755982988, "rad", gt=0.0, le=math.pi / 2)
+    clearance: float = setting(0.02, "m", ge=0.0)
+    n_nodes: int = setting(40, "-", ge=3)
+    check_factor: int = setting(10, "-", ge=1)
+    step_lengths: tuple[float, ...] = setting((0.30, 0.35, 0.40, 0.45, 0.50, 0.55, 0.60, 0.65), "m", gt=0.0,
+                                              min_items=4)
+    touchdown_speed_cap: float | None = setting(None, "m/s", ge=0.0)
+    cost_per_metre: bool = setting(False)
+    tol: float = setting(1e-8, "-", gt=0.0, lt=1.0)
 
 
 @dataclass(frozen=True)
-class ControlConfig:
+class ControlConfig(Section):
     """Computed torque (13)-(14), regulation (16) and the QP (17).
 
     Attributes:
@@ -71,27 +274,27 @@ class ControlConfig:
         k3: Pace gain of (16) [1/s].
         p1_domain: The family's step-length domain [m]; the QP keeps p1 inside it.
         domain_rate: Rate of the second-order barrier that keeps p1 in its domain [1/s].
-        min_pace: Smallest admissible virtual-time rate p2_dot [-].
+        min_pace: Smallest admissible virtual-time rate p2_dot [-], below the nominal 1.
         zoh_midpoint: Evaluate (13)-(14) at the middle of each torque-hold interval, on the
             predicted state, which removes the half-tick lag of a zero-order hold.
         impact_window: Tracking errors within this time after an impact count as
             "at impacts", later ones as "between impacts" [s].
     """
 
-    omega_n: float = 20.0
-    cop_margin: float = 0.01
-    k1: float = 100.0
-    k2: float = 20.0
-    k3: float = 10.0
-    p1_domain: tuple[float, float] = (0.30, 0.65)
-    domain_rate: float = 20.0
-    min_pace: float = 0.2
-    zoh_midpoint: bool = True
-    impact_window: float = 0.15
+    omega_n: float = setting(20.0, "rad/s", gt=0.0)
+    cop_margin: float = setting(0.01, "m", ge=0.0)
+    k1: float = setting(100.0, "1/s^2", ge=0.0)
+    k2: float = setting(20.0, "1/s", ge=0.0)
+    k3: float = setting(10.0, "1/s", ge=0.0)
+    p1_domain: tuple[float, float] = setting((0.30, 0.65), "m", gt=0.0, increasing=True)
+    domain_rate: float = setting(20.0, "1/s", gt=0.0)
+    min_pace: float = setting(0.2, "-", gt=0.0, lt=1.0)
+    zoh_midpoint: bool = setting(True)
+    impact_window: float = setting(0.15, "s", ge=0.0)
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class SimConfig(Section):
     """The fixed-step simulator.
 
     Attributes:
@@ -101,14 +304,14 @@ class SimConfig:
         event_tol: Touchdown times are located to this accuracy [s].
     """
 
-    dt: float = 1e-3
-    hip_min_height: float = 0.5
-    touchdown_rise: float = 0.01
-    event_tol: float = 1e-9
+    dt: float = setting(1e-3, "s", gt=0.0)
+    hip_min_height: float = setting(0.5, "m", ge=0.0)
+    touchdown_rise: float = setting(0.01, "m", ge=0.0)
+    event_tol: float = setting(1e-9, "s", gt=0.0)
 
 
 @dataclass(frozen=True)
-class PushProtocol:
+class PushProtocol(Section):
     """The push experiment (``docs/protocols.md``).
 
     Attributes:
@@ -122,25 +325,39 @@ class PushProtocol:
         pace_tol: ... and |p2_dot - 1| below this [-].
     """
 
-    duration: float = 0.025
-    step: int = 3
-    phase: float = 0.5
-    grid: float = 25.0
-    resolution: float = 1.0
-    max_steps_after: int = 10
-    p1_tol: float = 2e-3
-    pace_tol: float = 0.02
+    duration: float = setting(0.025, "s", gt=0.0)
+    step: int = setting(3, "-", ge=1)
+    phase: float = setting(0.5, "-", ge=0.0, lt=1.0)
+    grid: float = setting(25.0, "N", gt=0.0)
+    resolution: float = setting(1.0, "N", gt=0.0)
+    max_steps_after: int = setting(10, "-", ge=1)
+    p1_tol: float = setting(2e-3, "m", gt=0.0)
+    pace_tol: float = setting(0.02, "-", gt=0.0)
 
 
 @dataclass(frozen=True)
 class Config:
-    """All defaults, grouped by the part of the pipeline that uses them."""
+    """All defaults, grouped by the part of the pipeline that uses them.
+
+    Each field is a ``Section``; its name is the section's name on the command line
+    (``--set control.omega_n=30``) and in TOML files (``[control]``).
+
+    Raises:
+        ConfigError: a field is not an instance of its section's class.
+    """
 
     contact: ContactConfig = field(default_factory=ContactConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
+
+    def __post_init__(self) -> None:
+        hints = type_hints(type(self))
+        for f in fields(self):
+            if not isinstance(getattr(self, f.name), hints[f.name]):
+                raise ConfigError(f"Config.{f.name} must be a {hints[f.name].__name__}, "
+                                  f"got {type(getattr(self, f.name)).__name__}")
 
 
 DEFAULT = Config()

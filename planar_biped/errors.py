@@ -21,5 +21,26 @@ class FamilyError(PlanarBipedError):
     """A reference-family file is missing, corrupt, or made for another robot or settings."""
 
 
+class FamilySettingsError(FamilyError):
+    """A family file was made with other gait or contact settings than the ones asked for.
+
+    Attributes:
+        path: the family file.
+        differences: (``section.field``, value in the file, value asked for) of each setting that differs.
+    """
+
+    def __init__(self, message: str, path: str = "", differences: tuple[tuple[str, object, object], ...] = ()):
+        super().__init__(message)
+        self.path = path
+        self.differences = differences
+
+    def __reduce__(self):  # keep the attributes across processes (a sweep's workers)
+        return type(self), (str(self), self.path, self.differences)
+
+
 class OptimisationError(PlanarBipedError):
     """A gait optimisation failed to converge or returned a gait that violates a constraint."""
+
+
+class ConfigError(ParameterError):
+    """A setting is unknown, of the wrong type or out of range, or a configuration file is malformed."""

@@ -7,6 +7,7 @@ for each strategy, and prints the result beside the paper's 55 / 235 / 450 / 750
 
 from __future__ import annotations
 
+import argparse  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor  # noqa: E402
 
@@ -14,7 +15,7 @@ from tqdm import tqdm  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
 from planar_biped.config import DEFAULT  # noqa: E402
-from planar_biped.experiments import PAPER_MAX_PUSH, push_sweep  # noqa: E402
+from planar_biped.experiments import PAPER_MAX_PUSH, load_setup, push_sweep  # noqa: E402
 from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
 
 
@@ -23,22 +24,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategies", type=cli.strategy_list, default=list(cli.STRATEGIES),
                         help="comma-separated subset of " + ",".join(cli.STRATEGIES))
     parser.add_argument("--direction", choices=("forward", "backward"), default="forward")
-    parser.add_argument("--phase", type=cli.number("float", 0.0, high=0.999999), default=DEFAULT.push.phase,
-                        help="push start as a fraction of T* into the 3rd step [-], in [0, 1)")
-    parser.add_argument("--duration", type=cli.number("float", 0.0, inclusive=False), default=DEFAULT.push.duration,
-                        help="push duration [s], > 0")
+    # Unset, they take the settings push.phase and push.duration (so that --set/--config reach them).
+    parser.add_argument("--phase", type=cli.number("float", 0.0, high=0.999999), default=argparse.SUPPRESS,
+                        help="push start as a fraction of T* into the 3rd step [-], in [0, 1) "
+                             f"(default: the setting push.phase, {DEFAULT.push.phase})")
+    parser.add_argument("--duration", type=cli.number("float", 0.0, inclusive=False), default=argparse.SUPPRESS,
+                        help=f"push duration [s], > 0 (default: the setting push.duration, {DEFAULT.push.duration})")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="parallel worker processes")
     parser.add_argument("--family", default=str(BIPED7_FAMILY), help="reference family file")
     cli.add_json_option(parser)
+    cli.add_config_options(parser)
     args = parser.parse_args(argv)
+    config = args.config
+    phase = getattr(args, "phase", config.push.phase)
+    duration = getattr(args, "duration", config.push.duration)
     start = time.perf_counter()
     bar = tqdm(desc="push trials", unit="trial")
 
     def progress(n: int) -> None:
         bar.update(n - bar.n)
 
-    kwargs = dict(strategies=args.strategies, direction=args.direction, phase=args.phase, duration=args.duration,
-                  workers=args.workers, family_path=args.family, progress=progress)
+    kwargs = dict(strategies=args.strategies, direction=args.direction, phase=phase, duration=duration,
+                  workers=args.workers, config=config, family_path=args.family, progress=progress)
     try:
         if args.workers > 1:
             with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -57,8 +64,9 @@ def main(argv: list[str] | None = None) -> int:
     print("physical: worst violation of (11) by the simulated wrench at the maximum push, push included "
           "(> 0: the real contact would have slipped or tipped during the push) [N or N m]")
     print(f"wall time {wall:.1f} s with {args.workers} worker(s)")
+    biped, family = load_setup(family_path=args.family, config=config)
     cli.write_json(args.json, {
-        "direction": args.direction, "phase": args.phase, "duration_s": args.duration, "workers": args.workers,
+        "direction": args.direction, "phase": phase, "duration_s": duration, "workers": args.workers,
         "wall_seconds": wall,
         "strategies": {s: {"max_push_N": r.max_push_N, "impulse_Ns": r.impulse_Ns, "paper_N": PAPER_MAX_PUSH[s],
                            "first_failure_N": r.first_failure_N, "failure_reason": r.failure_reason,
@@ -67,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         # Flat keys too, for quick access: max_push_N[strategy], impulse_Ns[strategy].
         "max_push_N": {s: r.max_push_N for s, r in results.items()},
         "impulse_Ns": {s: r.impulse_Ns for s, r in results.items()},
-    })
+    }, cli.report_provenance(parser, args, biped, family))
     return 0
 
 

@@ -99,6 +99,9 @@ class Family:
         fit_errors: Max |q1d(p1_i, t) - q_i(t)| over the step for each gait [rad].
         fit_velocity_errors: Same for the velocities [rad/s].
         urdf_sha256, settings: What the family was made from (see ``storage``).
+        path: The file it was loaded from or last saved to (None: only in memory).
+        provenance: What made it, as its file records it (``provenance.provenance``; None
+            for a family only in memory or a file written before files recorded it).
 
     Raises:
         FamilyError: the coefficients do not have the shape (5, 5, 5).
@@ -115,6 +118,8 @@ class Family:
         self.gaits = list(gaits)
         self.urdf_sha256 = urdf_sha256
         self.settings = settings
+        self.path: Path | None = None
+        self.provenance: dict[str, Any] | None = None
         self.fit_errors, self.fit_velocity_errors = self._fit_errors()
 
     # -- evaluation (runs every control tick) -------------------------------------------
@@ -172,8 +177,8 @@ class Family:
             vel.append(np.abs(self.velocities(g.step_length, t) - g.dq(t)).max())
         return np.array(pos), np.array(vel)
 
-    def save(self, path: str | Path) -> Path:
-        """Write the family to ``path`` (``storage.save_family``)."""
+    def save(self, path: str | Path, provenance: dict[str, Any] | None = None) -> Path:
+        """Write the family to ``path`` with what made it (``storage.save_family``)."""
         from .storage import save_family
 
-        return save_family(self, path)
+        return save_family(self, path, provenance)

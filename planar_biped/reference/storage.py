@@ -2,7 +2,9 @@
 
 A family file records the URDF's SHA-256 and every gait and contact setting it was made
 with; loading it for another robot or other settings is an error that says what differs
-and how to regenerate it.
+and how to regenerate it. It also records its provenance (``provenance.provenance``: the
+command, versions and commit that made it); files written before that are read as before,
+with ``Family.provenance`` None.
 """
 
 from __future__ import annotations
@@ -11,12 +13,14 @@ import json
 import zipfile
 from dataclasses import asdict
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from ..config import DEFAULT, ContactConfig, GaitConfig
-from ..errors import FamilyError
+from ..errors import FamilyError, FamilySettingsError
 from ..model.biped import Biped
+from ..provenance import provenance as make_provenance
 from ..robots import BIPED7_FAMILY
 from .family import Family
 from .fitting import settings_record
@@ -27,17 +31,25 @@ FORMAT_VERSION = 1
 _REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py`."
 
 
-def save_family(family: Family, path: str | Path) -> Path:
-    """Write a versioned .npz: coefficients, the nine gaits, the URDF hash, the settings.
+def save_family(family: Family, path: str | Path, provenance: dict[str, Any] | None = None) -> Path:
+    """Write a versioned .npz: coefficients, the nine gaits, the URDF hash, the settings, the provenance.
+
+    Args:
+        family: the family to write; its ``path`` and ``provenance`` become the file's.
+        path: the file to write; parent directories are created.
+        provenance: what made the family (``provenance.provenance``, e.g. with the command
+            line); by default the versions and commit of this process.
 
     Returns:
         The path written.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    record = provenance if provenance is not None else make_provenance(None)
     g = family.gaits
     np.savez(
         path,
+        provenance=np.array(json.dumps(record, sort_keys=True)),
         format_version=np.array(FORMAT_VERSION),
         urdf_sha256=np.array(family.urdf_sha256),
         settings=np.array(json.dumps(family.settings, sort_keys=True)),
@@ -55,6 +67,7 @@ def save_family(family: Family, path: str | Path) -> Path:
         gait_info=np.array(json.dumps([{"active": list(x.active), "status": x.status} for x in g])),
         fit_errors=family.fit_errors, fit_velocity_errors=family.fit_velocity_errors,
     )
+    family.path, family.provenance = path, record
     return path
 
 
@@ -97,11 +110,12 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
         saved = _with_defaults(json.loads(str(data["settings"])))
         wanted = settings_record(biped, config)
         if saved != wanted:
-            diffs = [f"{group}.{key}: file {saved.get(group, {}).get(key)!r} vs now {value!r}"
-                     for group, values in wanted.items() for key, value in values.items()
-                     if saved.get(group, {}).get(key) != value]
-            raise FamilyError(f"family file {path} was made with other settings ({'; '.join(diffs) or 'layout'}). "
-                              f"{_REGENERATE}")
+            differences = tuple((f"{group}.{key}", saved.get(group, {}).get(key), value)
+                                for group, values in wanted.items() for key, value in values.items()
+                                if saved.get(group, {}).get(key) != value)
+            diffs = [f"{key}: file {was!r} vs now {now!r}" for key, was, now in differences]
+            raise FamilySettingsError(f"family file {path} was made with other settings "
+                                      f"({'; '.join(diffs) or 'layout'}). {_REGENERATE}", str(path), differences)
         info = json.loads(str(data["gait_info"]))
         gaits = [Gait(coefficients=data["gait_coefficients"][i], duration=float(data["gait_durations"][i]),
                       step_length=float(data["gait_step_lengths"][i]), cost=float(data["gait_costs"][i]),
@@ -113,6 +127,8 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
                  for i in range(len(info))]
         family = Family(data["coefficients"], float(data["p1_star"]), float(data["T_star"]),
                         tuple(data["p1_domain"]), gaits, urdf, saved)
+        family.path = path
+        family.provenance = json.loads(str(data["provenance"])) if "provenance" in data else None
     except FamilyError:
         raise
     except (KeyError, ValueError, IndexError, TypeError) as exc:
