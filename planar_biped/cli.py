@@ -210,7 +210,7 @@ def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") 
 
 
 def report_provenance(parser: Parser, args: argparse.Namespace, biped: Any = None, family: Any = None,
-                      engine: str | None = None) -> dict[str, Any]:
+                      engine: str | None = None, simulates: bool = True) -> dict[str, Any]:
     """The provenance of a script's results (``provenance.provenance``) with its command line.
 
     Args:
@@ -220,10 +220,11 @@ def report_provenance(parser: Parser, args: argparse.Namespace, biped: Any = Non
         biped: the robot the results were made with.
         family: the reference family (a ``Family`` or its path).
         engine: the physics engine (default: ``args.engine``, else ``BUILTIN_ENGINE``).
+        simulates: False for a script that runs no simulation (no engine is recorded).
     """
     from .provenance import provenance
 
-    engine = engine or getattr(args, "engine", None) or BUILTIN_ENGINE
+    engine = (engine or getattr(args, "engine", None) or BUILTIN_ENGINE) if simulates else None
     return provenance(getattr(args, "config", None), biped, family, engine, command=parser.command)
 
 

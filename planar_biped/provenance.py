@@ -36,8 +36,9 @@ SCHEMA = 1
 PACKAGES = ("pin", "proxsuite", "casadi", "numpy", "numba")
 #: Distributions recorded when their module is imported in this process (or named as the engine).
 OPTIONAL_PACKAGES = ("mujoco", "distributed")
-#: Where a checkout keeps the package: the repository's root holds pyproject.toml.
-_ROOT = Path(__file__).resolve().parent.parent
+#: The package's directory, and where a checkout keeps it (the repository's root holds pyproject.toml).
+_PACKAGE = Path(__file__).resolve().parent
+_ROOT = _PACKAGE.parent
 #: Seconds a git call may take before the commit is recorded as unknown.
 GIT_TIMEOUT = 5.0
 
@@ -51,6 +52,14 @@ def file_sha256(path: str | Path) -> str:
     return digest.hexdigest()
 
 
+def shown_path(path: str | Path) -> str:
+    """A file's path as recorded: package data as ``planar_biped/...`` (the same on every machine), else as given."""
+    resolved = Path(path).resolve()
+    if resolved.is_relative_to(_PACKAGE):
+        return str(Path(_PACKAGE.name) / resolved.relative_to(_PACKAGE))
+    return str(path)
+
+
 def versions(engine: str | None = None) -> dict[str, str | None]:
     """Python's version and each recorded distribution's (None: not installed)."""
     out: dict[str, str | None] = {"python": platform.python_version()}
@@ -62,13 +71,13 @@ def versions(engine: str | None = None) -> dict[str, str | None]:
     return out
 
 
-def _git(*args: str) -> str | None:
-    """Output of one read-only git command in the checkout, or None if git cannot answer."""
+def _git(root: Path, *args: str) -> str | None:
+    """Output of one read-only git command in ``root``, or None if git cannot answer."""
     # No shell; no optional locks (status must not write the index); no fsmonitor hook from
     # the repository's config (it would run a program); never prompt.
     env = dict(os.environ, GIT_OPTIONAL_LOCKS="0", GIT_TERMINAL_PROMPT="0")
     try:
-        done = subprocess.run(["git", "-c", "core.fsmonitor=false", "-C", str(_ROOT), *args], capture_output=True,
+        done = subprocess.run(["git", "-c", "core.fsmonitor=false", "-C", str(root), *args], capture_output=True,
                               text=True, timeout=GIT_TIMEOUT, env=env, check=False)
     except (OSError, subprocess.SubprocessError):  # no git executable, or it hung: the commit is unknown
         return None
@@ -76,19 +85,21 @@ def _git(*args: str) -> str | None:
 
 
 @functools.cache
-def git_state() -> dict[str, Any] | None:
-    """{"commit": sha, "dirty": bool} of the checkout the package runs from; None when not in one.
+def git_state(root: Path = _ROOT) -> dict[str, Any] | None:
+    """{"commit": sha, "dirty": bool} of the checkout at ``root`` (default: the one the package runs from).
 
     ``dirty`` is True when a tracked file differs from the commit (untracked files do not count).
-    Installed from a wheel, or without git, there is no checkout: None. Read once per process.
+    None when there is no checkout (installed from a wheel: no pyproject.toml beside the
+    package; ``root`` not the top of a git repository) or no git to ask. Read once per process.
     """
-    if not (_ROOT / "pyproject.toml").is_file():
+    root = Path(root).resolve()
+    if not (root / "pyproject.toml").is_file():
         return None
-    top = _git("rev-parse", "--show-toplevel")
-    if top is None or Path(top).resolve() != _ROOT:  # the package is not the root of this repository
+    top = _git(root, "rev-parse", "--show-toplevel")
+    if top is None or Path(top).resolve() != root:  # e.g. a virtualenv inside some other repository
         return None
-    commit = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--untracked-files=no")
+    commit = _git(root, "rev-parse", "HEAD")
+    status = _git(root, "status", "--porcelain", "--untracked-files=no")
     if commit is None or status is None:
         return None
     return {"commit": commit, "dirty": bool(status)}
@@ -114,7 +125,7 @@ def provenance(config: Config | None, biped: Any = None, family: Any = None, eng
 
     robot = None
     if biped is not None:
-        robot = {"name": biped.full.name, "urdf": str(biped.urdf_path), "urdf_sha256": biped.urdf_hash()}
+        robot = {"name": biped.full.name, "urdf": shown_path(biped.urdf_path), "urdf_sha256": biped.urdf_hash()}
     return {
         "schema": SCHEMA,
         "project": {"name": "planar_biped", "version": planar_biped.__version__},
@@ -132,7 +143,7 @@ def _family_record(family: Any) -> dict[str, Any] | None:
     if family is None:
         return None
     path = family if isinstance(family, (str, Path)) else getattr(family, "path", None)
-    record: dict[str, Any] = {"path": None if path is None else str(path),
+    record: dict[str, Any] = {"path": None if path is None else shown_path(path),
                               "sha256": None if path is None else file_sha256(path)}
     if not isinstance(family, (str, Path)):
         record.update(p1_star_m=family.p1_star, T_star_s=family.T_star)
@@ -141,7 +152,20 @@ def _family_record(family: Any) -> dict[str, Any] | None:
 
 def png_metadata(record: Mapping[str, Any]) -> dict[str, str]:
     """The ``metadata`` of ``matplotlib.savefig`` for a PNG that records ``record``."""
-    return {"provenance": json.dumps(record, sort_keys=True)}
+    return {"provenance": json.dumps(record)}
+
+
+def stamp_png(path: str | Path, record: Mapping[str, Any]) -> None:
+    """Record ``record`` in an existing PNG (written by something other than matplotlib, e.g. a screenshot)."""
+    from PIL import Image, PngImagePlugin
+
+    with Image.open(path) as image:
+        text = dict(getattr(image, "text", {}))
+        pixels = image.copy()
+    info = PngImagePlugin.PngInfo()
+    for key, value in {**text, **png_metadata(record)}.items():
+        info.add_text(key, value)
+    pixels.save(path, format="PNG", pnginfo=info)
 
 
 def read(path: str | Path) -> dict[str, Any]:

@@ -26,9 +26,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--strategy", default="both", choices=cli.STRATEGIES)
     cli.add_json_option(parser)
     parser.add_argument("--figure", type=cli.output_file, metavar="PATH", help="write the paper's figure 8 (PNG)")
+    cli.add_config_options(parser)
     args = parser.parse_args(argv)
-    smooth = hole_run(args.delta, "reference", args.steps, args.strategy)
-    instant = hole_run(args.delta, "instant", args.steps, args.strategy)
+    config = args.config
+    biped, family = load_setup(config=config)
+    provenance = cli.report_provenance(parser, args, biped, family)
+    smooth = hole_run(args.delta, "reference", args.steps, args.strategy, config, biped, family)
+    instant = hole_run(args.delta, "instant", args.steps, args.strategy, config, biped, family)
     for r in (smooth, instant):
         err = r.tracking_error_rad
         print(f"{r.mode:>9}: p1 {r.p1_final:.4f} m (target {r.p1_target:.4f}), converged in "
@@ -38,10 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.figure:
         from planar_biped.viz.figures import figure_hole
 
-        biped, family = load_setup()
-        figure_hole(biped, family, smooth, args.figure, instant=instant)
+        figure_hole(biped, family, smooth, args.figure, instant=instant, config=config, provenance=provenance)
         print(f"wrote {args.figure}")
-    cli.write_json(args.json, _summary(smooth) | {"instant_switch": _summary(instant)})
+    cli.write_json(args.json, _summary(smooth) | {"instant_switch": _summary(instant)}, provenance)
     return 0
 
 

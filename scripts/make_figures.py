@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
+from planar_biped.config import DEFAULT  # noqa: E402
 from planar_biped.experiments import hole_run, load_setup, push_run  # noqa: E402
 from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
 from planar_biped.viz import figures as plots  # noqa: E402
@@ -46,8 +47,9 @@ def _push_numbers(result, family) -> dict:
             "events": [(e.kind, float(e.t)) for e in log.events if e.kind != "touchdown"], "touchdowns": steps}
 
 
-def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_push600.png"):
-    """Figure 7 for the first force in ``forces`` [N] that strategy 'both' recovers.
+def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_push600.png", config=DEFAULT,
+                provenance=None):
+    """Figure 7 for the first force in ``forces`` [N] that strategy 'both' recovers (``config``: every setting).
 
     Returns:
         (matplotlib.figure.Figure, dict): the figure, written to ``out / name``, and a summary
@@ -55,7 +57,7 @@ def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_
     """
     tried, first = [], None
     for force in forces:
-        result = push_run(force, "both", biped=biped, family=family)
+        result = push_run(force, "both", config=config, biped=biped, family=family)
         first = first or result
         tried.append({"force_N": force, "recovered": result.recovered, "reason": result.reason})
         if result.recovered:
@@ -69,22 +71,23 @@ def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_
                  + ("recovered" if result.recovered else f"NOT recovered ({result.reason})")
                  + f"\n(largest force recovered of {', '.join(f'{f:.0f}' for f in forces)} N; "
                  f"{forces[0]:.0f} N is not: {tried[0]['reason']})")
-    fig = plots.figure_push(biped, family, result, out / name, title=title)
+    fig = plots.figure_push(biped, family, result, out / name, config=config, title=title, provenance=provenance)
     summary = _push_numbers(result, family)
     summary.update(requested_force_N=forces[0], tried=tried, file=str(out / name))
     return fig, summary
 
 
-def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10, name: str = "fig8_hole.png"):
+def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10, name: str = "fig8_hole.png",
+                config=DEFAULT, provenance=None):
     """Figure 8: the reference of (16) moved by ``delta`` [m], beside the instantaneous switch.
 
     Returns:
         (matplotlib.figure.Figure, dict): the figure, written to ``out / name``, and a summary
         of both runs.
     """
-    smooth = hole_run(delta, "reference", n_steps, biped=biped, family=family)
-    instant = hole_run(delta, "instant", n_steps, biped=biped, family=family)
-    fig = plots.figure_hole(biped, family, smooth, out / name, instant=instant)
+    smooth = hole_run(delta, "reference", n_steps, config=config, biped=biped, family=family)
+    instant = hole_run(delta, "instant", n_steps, config=config, biped=biped, family=family)
+    fig = plots.figure_hole(biped, family, smooth, out / name, instant=instant, config=config, provenance=provenance)
 
     def summary(r) -> dict:
         return {"mode": r.mode, "p1_target_m": r.p1_target, "p1_final_m": r.p1_final,
@@ -103,19 +106,22 @@ def main(argv: list[str] | None = None) -> int:
                         help="output directory (default: %(default)s)")
     parser.add_argument("--family", type=Path, default=BIPED7_FAMILY, help="reference family (default: the package's)")
     cli.add_json_option(parser, "a machine-readable summary")
+    cli.add_config_options(parser)
     args = parser.parse_args(argv)
     start = time.perf_counter()
     report: dict = {}
-    biped, family = load_setup(family_path=str(args.family))
+    config = args.config
+    biped, family = load_setup(family_path=str(args.family), config=config)
+    provenance = cli.report_provenance(parser, args, biped, family)
     with tqdm(total=3, desc="figures", unit="fig") as bar:
         bar.set_postfix_str("4-6: gaits and family")
-        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out)]
+        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out, provenance)]
         bar.update()
         bar.set_postfix_str("7: push")
-        _, report["push"] = push_figure(args.out, biped, family)
+        _, report["push"] = push_figure(args.out, biped, family, config=config, provenance=provenance)
         bar.update()
         bar.set_postfix_str("8: hole")
-        _, report["hole"] = hole_figure(args.out, biped, family)
+        _, report["hole"] = hole_figure(args.out, biped, family, config=config, provenance=provenance)
         bar.update()
     report["seconds"] = time.perf_counter() - start
     push = report["push"]
@@ -135,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
     for path in [*report["gait_figures"], push["file"], report["hole"]["file"]]:
         print(f"figure: {path}")
     print(f"total {report['seconds']:.1f} s")
-    cli.write_json(args.json, report)
+    cli.write_json(args.json, report, provenance)
     return 0
 
 

@@ -14,7 +14,6 @@ import time  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
-from planar_biped.config import DEFAULT  # noqa: E402
 from planar_biped.model import Biped  # noqa: E402
 from planar_biped.reference.optimize import optimize_family  # noqa: E402
 from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
@@ -28,11 +27,12 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_json_option(parser, "a machine-readable report")
     parser.add_argument("--figures", type=cli.optional_output_dir, default="figures",
                         help="directory for figures 4-6 (default: %(default)s); '' to skip")
+    cli.add_config_options(parser, family=None)
     args = parser.parse_args(argv)
     figures = args.figures
 
-    config = DEFAULT.gait
-    biped = Biped()
+    config = args.config.gait
+    biped = Biped(contact=args.config.contact)
     t0 = time.perf_counter()
     with tqdm(total=1 + len(config.step_lengths), desc="optimal gaits", unit="gait") as bar:
         def progress(label: str) -> None:
@@ -41,7 +41,9 @@ def main(argv: list[str] | None = None) -> int:
 
         family = optimize_family(biped, config, progress=progress)
     total = time.perf_counter() - t0
-    path = family.save(args.out)
+    # The family records what made it; the report and figures add the file's hash.
+    path = family.save(args.out, cli.report_provenance(parser, args, biped, simulates=False))
+    provenance = cli.report_provenance(parser, args, biped, family, simulates=False)
     preferred = family.gaits[0]
     print(f"preferred gait: p1* = {preferred.step_length:.4f} m, T* = {preferred.duration:.4f} s, "
           f"cost = {preferred.cost:.2f} N^2 m^2 s (paper: 0.462 m, 0.462 s)")
@@ -57,11 +59,11 @@ def main(argv: list[str] | None = None) -> int:
         # Worst interpolation error of the family at the nine gaits [rad] (0 at p1* by design).
         "family_fit_error": float(max(family.fit_errors)),
         "paper": {"step_length": 0.462, "duration": 0.462},
-        "total_seconds": total, "family_file": str(path)})
+        "total_seconds": total, "family_file": str(path)}, provenance)
     if figures is not None:
         from planar_biped.viz import figures as plots
 
-        for name in plots.save_gait_figures(biped, family, figures):
+        for name in plots.save_gait_figures(biped, family, figures, provenance):
             print(f"figure: {name}")
     return 0
 

@@ -31,13 +31,13 @@ def _make_log(args: argparse.Namespace, biped: Biped) -> SimLog:
     from planar_biped import experiments
 
     if args.run == "walk":
-        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy)
+        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy, config=args.config)
     elif args.run == "push":
-        result = experiments.push_run(args.force, strategy=args.strategy)
+        result = experiments.push_run(args.force, strategy=args.strategy, config=args.config)
         verdict = "recovered" if result.recovered else f"not recovered: {result.reason}"
         print(f"{args.force:g} N push ({result.impulse:.2f} N s), strategy {args.strategy}: {verdict}")
     else:
-        result = experiments.hole_run(delta=args.delta, strategy=args.strategy)
+        result = experiments.hole_run(delta=args.delta, strategy=args.strategy, config=args.config)
     if result.log is None:
         sys.exit("play.py: the experiment returned no log")
     return result.log
@@ -68,6 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--open", action="store_true",
                         help="serve a live viewer on 127.0.0.1 (a free port from 7000 up), print its URL, "
                              "serve until Ctrl-C")
+    cli.add_config_options(parser, family=lambda a: None if a.run == "collapse" else cli.script_family(a))
     args = parser.parse_args(argv)
     if not (args.html or args.open or args.json):
         parser.error("nothing to do: give --html PATH, --open and/or --json PATH")
@@ -83,7 +84,8 @@ def main(argv: list[str] | None = None) -> int:
         "touchdowns": [{"t": e.t, "step_m": float(e.info["step"])} for e in log.touchdowns()],
         "events": sorted({e.kind for e in log.events}),
         "fell": None if fell is None else f"{fell.kind} at t={fell.t:.3f} s",
-        "frames": None if pb is None else pb.n_frames, "html": None if args.html is None else str(args.html)})
+        "frames": None if pb is None else pb.n_frames, "html": None if args.html is None else str(args.html)},
+        cli.report_provenance(parser, args, biped, None if args.run == "collapse" else cli.script_family(args)))
     if args.open:
         # Ctrl-C stops the viewer even if SIGINT came ignored (e.g. started with `&` from a script).
         signal.signal(signal.SIGINT, signal.default_int_handler)

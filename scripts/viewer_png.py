@@ -17,6 +17,7 @@ from planar_biped import (
     cli,  # first: limits BLAS threads before numpy loads
     experiments,  # noqa: E402
 )
+from planar_biped.provenance import stamp_png  # noqa: E402
 from planar_biped.viz import BipedScene, LocalServer, resample  # noqa: E402
 from planar_biped.viz.browser import launch  # noqa: E402
 
@@ -36,11 +37,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--size", type=int, nargs=2, default=(1000, 700), metavar=("W", "H"),
                         help="picture size [px]")
     cli.add_json_option(parser, "what was rendered")
+    cli.add_config_options(parser)
     args = parser.parse_args(argv)
     from playwright.sync_api import sync_playwright
 
-    biped, _ = experiments.load_setup()
-    result = experiments.push_run(args.force, strategy=args.strategy)
+    biped, family = experiments.load_setup(config=args.config)
+    result = experiments.push_run(args.force, strategy=args.strategy, config=args.config, biped=biped, family=family)
     pb = resample(biped, result.log)
     shown = np.flatnonzero(np.linalg.norm(pb.push, axis=1) > 0)
     k = int(shown[int(round(args.phase * (len(shown) - 1)))])
@@ -59,11 +61,14 @@ def main(argv: list[str] | None = None) -> int:
             page.evaluate("() => new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
             page.screenshot(path=args.out)
             browser.close()
+    provenance = cli.report_provenance(parser, args, biped, family)
+    stamp_png(args.out, provenance)
     verdict = "recovered" if result.recovered else f"not recovered ({result.reason})"
     print(f"wrote {args.out}: {args.force:g} N push, {args.strategy}, {verdict}; frame {k} of {pb.n_frames} "
           f"(t = {pb.t[k]:.3f} s)")
     cli.write_json(args.json, {"file": str(args.out), "force_N": args.force, "strategy": args.strategy,
-                               "recovered": result.recovered, "frame": k, "t": float(pb.t[k])})
+                               "recovered": result.recovered, "frame": k, "t": float(pb.t[k])},
+                   provenance)
     return 0
 
 

@@ -6,11 +6,16 @@ Figures 4 (stick figures), 5 (one joint over p), 6 (p1-interpolations), 7 (a pus
 Functions take library objects and write PNG files; the Agg backend is used so that they
 run headless.  Figures 4-6 return the path written; ``figure_push`` and ``figure_hole``
 return the (closed) ``matplotlib.figure.Figure`` so that callers and tests can inspect it.
+Each PNG records what made it in its metadata (text key ``provenance``, JSON: the
+``provenance`` argument, by default ``provenance.provenance`` of the objects drawn), which
+``python -m planar_biped.provenance show FILE.png`` prints.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -24,6 +29,8 @@ from ..errors import ParameterError  # noqa: E402
 from ..experiments.analysis import commanded, tracking_error  # noqa: E402
 from ..model.biped import Biped  # noqa: E402
 from ..model.coordinates import Q1_NAMES, other_side  # noqa: E402
+from ..provenance import png_metadata  # noqa: E402
+from ..provenance import provenance as make_provenance  # noqa: E402
 from ..reference.family import Family  # noqa: E402
 
 _JOINT_LABELS = ("stance ankle", "stance knee", "stance hip", "swing hip", "swing knee")
@@ -58,8 +65,12 @@ def _draw(ax, pts: dict[str, np.ndarray], color, alpha: float = 1.0, lw: float =
     ax.plot(*pts["trunk_com"], "o", color=color, alpha=alpha, ms=3)
 
 
-def figure4(biped: Biped, family: Family, path: str | Path, frames: int = 9) -> Path:
-    """Stick figures of the preferred gait (top) and of the family's mid-step poses (bottom)."""
+def figure4(biped: Biped, family: Family, path: str | Path, frames: int = 9,
+            provenance: Mapping[str, Any] | None = None) -> Path:
+    """Stick figures of the preferred gait (top) and of the family's mid-step poses (bottom).
+
+    ``provenance`` is recorded in the PNG (default: that of ``biped`` and ``family``).
+    """
     fig = plt.figure(figsize=(9, 8.2))
     gs = fig.add_gridspec(2, 1, height_ratios=[1.0, 1.25])
     ax1, ax2 = fig.add_subplot(gs[0]), fig.add_subplot(gs[1])
@@ -100,11 +111,11 @@ def figure4(biped: Biped, family: Family, path: str | Path, frames: int = 9) -> 
     for spine in ax2.spines.values():
         spine.set_visible(False)
     fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, provenance or make_provenance(None, biped, family))
 
 
-def figure5(family: Family, path: str | Path, joint: int = 2) -> Path:
-    """One joint's reference q1d over (p1, p2), as filled contours."""
+def figure5(family: Family, path: str | Path, joint: int = 2, provenance: Mapping[str, Any] | None = None) -> Path:
+    """One joint's reference q1d over (p1, p2), as filled contours (``provenance``: as ``figure4``)."""
     p1 = np.linspace(*family.domain[0], 71)
     p2 = np.linspace(0.0, family.T_star, 71)
     Q = np.array([family.positions(a, p2)[:, joint] for a in p1])
@@ -119,11 +130,14 @@ def figure5(family: Family, path: str | Path, joint: int = 2) -> Path:
     ax.set_ylabel("step length p1 [m]")
     ax.set_title(f"Fig. 5: {_JOINT_LABELS[joint]} over (p1, p2); dashed: the nine gaits, solid: p1*")
     fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, provenance or make_provenance(None, family=family))
 
 
-def figure6(biped: Biped, family: Family, path: str | Path) -> Path:
-    """Mid-step and end positions, start and end velocities vs p1: polynomials and the nine gaits."""
+def figure6(biped: Biped, family: Family, path: str | Path, provenance: Mapping[str, Any] | None = None) -> Path:
+    """Mid-step and end positions, start and end velocities vs p1: polynomials and the nine gaits.
+
+    ``provenance``: as ``figure4``.
+    """
     p1 = np.linspace(*family.domain[0], 101)
     T = family.T_star
     L = np.array([g.step_length for g in family.gaits])
@@ -151,14 +165,17 @@ def figure6(biped: Biped, family: Family, path: str | Path) -> Path:
     axes[0, 0].legend(fontsize=8)
     fig.suptitle("Fig. 6: 4th-degree polynomials of p1 (lines, exact at p1*: dotted) and the nine optimal gaits (dots)")
     fig.tight_layout()
-    return _save(fig, path)
+    return _save(fig, path, provenance or make_provenance(None, biped, family))
 
 
-def save_gait_figures(biped: Biped, family: Family, directory: str | Path) -> list[Path]:
-    """Write figures 4, 5 and 6 into ``directory``; return their paths."""
+def save_gait_figures(biped: Biped, family: Family, directory: str | Path,
+                      provenance: Mapping[str, Any] | None = None) -> list[Path]:
+    """Write figures 4, 5 and 6 into ``directory``, each recording ``provenance``; return their paths."""
     d = Path(directory)
-    return [figure4(biped, family, d / "fig4_gaits.png"), figure5(family, d / "fig5_joint_surface.png"),
-            figure6(biped, family, d / "fig6_interpolation.png")]
+    record = provenance or make_provenance(None, biped, family)
+    return [figure4(biped, family, d / "fig4_gaits.png", provenance=record),
+            figure5(family, d / "fig5_joint_surface.png", provenance=record),
+            figure6(biped, family, d / "fig6_interpolation.png", provenance=record)]
 
 
 # -- figures 7 and 8: one experiment over time ------------------------------------------------
@@ -237,7 +254,7 @@ def _experiment_panels(biped: Biped, family: Family, log, title: str, config: Co
     return fig, axes
 
 
-def _finish(fig, axes, path: str | Path, err_top: float, loc: str = "upper right"):
+def _finish(fig, axes, path: str | Path, err_top: float, provenance: Mapping[str, Any], loc: str = "upper right"):
     """Legends, error-axis limits, layout; save and close. Returns the figure."""
     # Panel (a) is free in its middle-left (the CoP stays near the heel in nominal walking):
     # it carries the entries shared by all panels (touchdowns, push or switch markers).
@@ -248,7 +265,7 @@ def _finish(fig, axes, path: str | Path, err_top: float, loc: str = "upper right
     if axes[3].get_legend_handles_labels()[0]:
         axes[3].legend(fontsize=8, loc="lower right", framealpha=0.9)
     fig.tight_layout()
-    _save(fig, path)
+    _save(fig, path, provenance)
     return fig
 
 
@@ -262,7 +279,7 @@ def _push_interval(log) -> tuple[float, float] | None:
 
 
 def figure_push(biped: Biped, family: Family, result, path: str | Path, config: Config = DEFAULT,
-                title: str | None = None):
+                title: str | None = None, provenance: Mapping[str, Any] | None = None):
     """Figure 7: CoP, p1, p2_dot and tracking error around a push.
 
     Args:
@@ -272,6 +289,8 @@ def figure_push(biped: Biped, family: Family, result, path: str | Path, config: 
         path: PNG file to write; parent directories are created.
         config: supplies the QP's CoP margin [m] drawn in panel (a).
         title: overrides the figure's title (e.g. to say a smaller force replaced 600 N).
+        provenance: what made the run, recorded in the PNG (default: that of ``config``,
+            ``biped`` and ``family``).
 
     Returns:
         The ``matplotlib.figure.Figure``, already saved and closed.
@@ -289,11 +308,12 @@ def figure_push(biped: Biped, family: Family, result, path: str | Path, config: 
     if span is not None:
         for ax in axes:
             ax.axvspan(*span, color="tab:orange", alpha=0.3, lw=0, label="push" if ax is axes[0] else None)
-    return _finish(fig, axes, path, float(np.max(tracking_error(log, family))))
+    return _finish(fig, axes, path, float(np.max(tracking_error(log, family))),
+                   provenance or make_provenance(config, biped, family))
 
 
 def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=None, config: Config = DEFAULT,
-                title: str | None = None):
+                title: str | None = None, provenance: Mapping[str, Any] | None = None):
     """Figure 8: CoP, p1, p2_dot and tracking error when the step must lengthen to avoid a hole.
 
     Args:
@@ -306,6 +326,7 @@ def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=
             switched); its p1, pace and tracking error are overlaid in red for comparison.
         config: supplies the QP's CoP margin [m] drawn in panel (a).
         title: overrides the figure's title.
+        provenance: as ``figure_push``.
 
     Returns:
         The ``matplotlib.figure.Figure``, already saved and closed.
@@ -336,12 +357,13 @@ def figure_hole(biped: Biped, family: Family, result, path: str | Path, instant=
         ax_err.plot([], [], color="tab:blue", lw=1.2, label="reference of (16) moved")
         err_top = max(err_top, float(np.max(ierr)))
         ax_p1.set_xlim(min(log.t[0], ilog.t[0]), max(log.t[-1], ilog.t[-1]) * 1.015)
-    return _finish(fig, axes, path, err_top, loc="center right")
+    return _finish(fig, axes, path, err_top, provenance or make_provenance(config, biped, family),
+                   loc="center right")
 
 
-def _save(fig, path: str | Path) -> Path:
+def _save(fig, path: str | Path, provenance: Mapping[str, Any]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, metadata=png_metadata(provenance))
     plt.close(fig)
     return path
