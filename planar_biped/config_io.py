@@ -60,8 +60,10 @@ def _closest(name: str, candidates: Iterable[str]) -> str:
 
 
 def _unknown_section(name: str, config: Config) -> ConfigError:
-    return ConfigError(f"unknown section {name!r}{_closest(name, sections(config))} "
-                       f"(sections: {', '.join(sections(config))})")
+    settings = [key for key in setting_names(config) if key.split(".", 1)[1] == name]
+    hint = (f"; did you mean {' or '.join(settings)} (under [{settings[0].split('.')[0]}] in TOML)?" if settings
+            else _closest(name, sections(config)))
+    return ConfigError(f"unknown section {name!r}{hint} (sections: {', '.join(sections(config))})")
 
 
 def _unknown_field(section: str, name: str, config: Config) -> ConfigError:
@@ -136,6 +138,9 @@ def apply_assignment(config: Config, assignment: str) -> Config:
     key, sep, text = assignment.partition("=")
     section, dot, name = key.strip().partition(".")
     try:
+        if key.strip() in setting_names(config) and not sep:
+            value = toml_value(_plain(getattr(sections(config)[section], name)))
+            raise ConfigError(f"expected section.field=value, e.g. {key.strip()}={value}")
         if not sep or not dot or not section or not name:
             guess = _closest(key.strip(), setting_names(config))
             raise ConfigError(f"expected section.field=value{guess}")

@@ -2,14 +2,19 @@
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
+import json
 from pathlib import Path
 
 import pytest
 
+from planar_biped.config import DEFAULT
 from planar_biped.errors import ParameterError
 from planar_biped.experiments import load_setup, push_run
-from planar_biped.viz.figures import figure_push
+from planar_biped.provenance import provenance, read
+from planar_biped.robots import BIPED7_FAMILY
+from planar_biped.viz.figures import figure_push, save_gait_figures
 
 _SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "make_figures.py"
 
@@ -61,6 +66,22 @@ def test_push_figure(make_figures, setup, tmp_path):
     assert summary["pace_peak"] > 1.0  # a forward push speeds the pace up
     legend = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
     assert "push" in legend and "touchdowns" in legend
+
+
+def test_figures_record_what_made_them(setup, tmp_path):
+    """The PNG's metadata holds the provenance: the given one, or by default that of the objects drawn."""
+    biped, family = setup
+    result = push_run(300.0, "both", biped=biped, family=family)
+    given = provenance(DEFAULT, biped, family, "rigid", command=["make_figures.py", "--set", "x=1"])
+    figure_push(biped, family, result, tmp_path / "given.png", provenance=given)
+    assert read(tmp_path / "given.png") == json.loads(json.dumps(given))
+    figure_push(biped, family, result, tmp_path / "default.png")
+    record = read(tmp_path / "default.png")
+    assert record["family"]["sha256"] == hashlib.sha256(BIPED7_FAMILY.read_bytes()).hexdigest()
+    assert record["config"]["control"]["cop_margin"] == DEFAULT.control.cop_margin and record["command"] is None
+    for name in ("fig4_gaits.png", "fig5_joint_surface.png", "fig6_interpolation.png"):
+        assert name in {p.name for p in save_gait_figures(biped, family, tmp_path, given)}
+        assert read(tmp_path / name) == read(tmp_path / "given.png")
 
 
 def test_push_figure_falls_back_to_a_recovered_force(make_figures, setup, tmp_path):

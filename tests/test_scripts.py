@@ -2,14 +2,20 @@
 
 from __future__ import annotations
 
+import ast
+import hashlib
 import json
 import subprocess
 import sys
+from importlib import metadata
 from pathlib import Path
 
 import pytest
 
+from planar_biped import config_io
 from planar_biped.experiments import load_setup
+from planar_biped.provenance import diff
+from planar_biped.robots import BIPED7_FAMILY, BIPED7_URDF
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
@@ -80,3 +86,121 @@ def test_play_writes_a_json_summary(tmp_path):
     _, family = load_setup()
     # (to a few µm: the 1 kHz tracking error of ~3e-6 rad moves the landing foot by that much).
     assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
+
+
+# -- settings from the command line, and the provenance of every report -------------------------------
+ALL_SCRIPTS = ["push_sweep.py", "avoid_hole.py", "play.py", "make_figures.py", "optimize_gaits.py", "bench.py",
+               "viewer_png.py"]
+
+
+def _sha(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_every_script_takes_config_and_set(script, tmp_path):
+    """--config then --set, resolved and printed as TOML before anything runs; the TOML reads back."""
+    path = tmp_path / "c.toml"
+    path.write_text("[control]\nomega_n = 25\nk1 = 50\n")
+    out = run(script, "--config", str(path), "--set", "control.omega_n=30", "--print-config")
+    assert out.returncode == 0, out.stderr
+    assert "omega_n = 30.0" in out.stdout and "k1 = 50.0" in out.stdout and "mu = 0.7" in out.stdout
+    printed = tmp_path / "printed.toml"
+    printed.write_text(out.stdout)
+    assert config_io.load_toml(printed) == config_io.resolve(path, ["control.omega_n=30"])
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_every_script_refuses_an_unknown_setting(script):
+    out = run(script, "--set", "control.omgea_n=30")
+    assert out.returncode == 2 and not out.stdout
+    assert out.stderr.strip() == (f"{script}: error: --set control.omgea_n=30: unknown setting control.omgea_n; "
+                                  "did you mean control.omega_n? (see --help)")
+
+
+def _bad_toml(tmp_path: Path) -> Path:
+    path = tmp_path / "bad.toml"
+    path.write_text("[control]\nomega_n = = 3\n")
+    return path
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--set", "control.omgea_n=30"], "unknown setting control.omgea_n; did you mean control.omega_n?"),
+    (["--set", "contol.omega_n=30"], "unknown section 'contol'; did you mean control?"),
+    (["--set", "control.omega_n=fast"], "control.omega_n must be a number > 0 [rad/s], got 'fast'"),
+    (["--set", "control.omega_n=-5"], "control.omega_n must be a number > 0 [rad/s], got -5"),
+    (["--set", "push.phase=1.5"], "push.phase must be a number in [0, 1), got 1.5"),
+    (["--set", "sim.dt=0"], "sim.dt must be a number > 0 [s], got 0"),
+    (["--set", "gait.n_nodes=2"], "gait.n_nodes must be an integer >= 3, got 2"),
+    (["--config", "BAD"], "bad.toml: not valid TOML: Invalid value (at line 2, column 11)"),
+    (["--config", "MISSING"], "missing.toml: cannot read the configuration file (No such file or directory)"),
+])
+def test_bad_settings_are_one_line_before_any_work(args, message, tmp_path):
+    """One line, status 2, no progress bar, no output and no report: nothing ran."""
+    args = [str(_bad_toml(tmp_path)) if a == "BAD" else str(tmp_path / "missing.toml") if a == "MISSING" else a
+            for a in args]
+    report = tmp_path / "r.json"
+    out = run("push_sweep.py", *args, "--json", str(report))
+    assert out.returncode == 2, (out.stdout, out.stderr)
+    assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr and "Traceback" not in out.stderr
+    assert not out.stdout and "push trials" not in out.stderr and not report.exists()
+
+
+@pytest.mark.parametrize("script, has_family", [("push_sweep.py", True), ("avoid_hole.py", False),
+                                                ("make_figures.py", True), ("play.py", False)])
+def test_settings_the_family_was_not_made_for_point_to_optimize_gaits(script, has_family):
+    """A gait or contact setting other than the family's: said before any work, with the command that makes one."""
+    out = run(script, "--set", "gait.speed=1.2", "--set", "control.k1=50", "--json", "x.json")
+    assert out.returncode == 2 and not out.stdout and len(out.stderr.strip().splitlines()) == 1
+    assert "was made with gait.speed = 1.0, not 1.2" in out.stderr
+    assert "`python scripts/optimize_gaits.py --set gait.speed=1.2 --set control.k1=50" in out.stderr
+    assert ("--family FAMILY.npz" in out.stderr) == has_family
+
+
+def test_a_run_without_the_family_takes_any_gait_setting(tmp_path):
+    path = tmp_path / "c.json"
+    out = run("play.py", "--run", "collapse", "--set", "gait.speed=1.2", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    assert json.loads(path.read_text())["provenance"]["config"]["gait"]["speed"] == 1.2
+
+
+def test_every_report_carries_its_provenance():
+    """Each script's cli.write_json call passes the provenance (the third argument)."""
+    for script in ALL_SCRIPTS:
+        calls = [node for node in ast.walk(ast.parse((SCRIPTS / script).read_text()))
+                 if isinstance(node, ast.Call) and ast.unparse(node.func) == "cli.write_json"]
+        assert calls and all(len(c.args) == 3 for c in calls), script
+
+
+def test_play_report_records_the_settings(tmp_path):
+    path = tmp_path / "walk.json"
+    out = run("play.py", "--run", "walk", "--steps", "1", "--set", "control.k3=5", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    record = json.loads(path.read_text())["provenance"]
+    assert record["config"]["control"]["k3"] == 5.0 and record["engine"] == "rigid"
+    assert record["command"] == ["play.py", "--run", "walk", "--steps", "1", "--set", "control.k3=5", "--json",
+                                 str(path)]
+
+
+@pytest.mark.slow
+def test_a_set_changes_the_sweep_and_the_report_records_it(tmp_path):
+    """omega_n = 30 instead of 20: other maximum pushes, still in the paper's order; the report says so.
+
+    About 15 s with 2 workers: the four-strategy sweep at omega_n = 30, and 'none' at the default.
+    """
+    stiff, default = tmp_path / "stiff.json", tmp_path / "default.json"
+    out = run("push_sweep.py", "--set", "control.omega_n=30", "--workers", "2", "--json", str(stiff))
+    assert out.returncode == 0, out.stderr
+    out = run("push_sweep.py", "--strategies", "none", "--json", str(default))
+    assert out.returncode == 0, out.stderr
+    r30, r20 = (json.loads(p.read_text()) for p in (stiff, default))
+    m = r30["max_push_N"]
+    print(f"max push at omega_n = 30: {m}; 'none' at 20: {r20['max_push_N']['none']}")
+    assert m["none"] < m["p1"] < m["p2"] < m["both"]  # the paper's order holds with another omega_n
+    assert m["none"] != r20["max_push_N"]["none"]  # ... and the setting changed the result
+    p30, p20 = r30["provenance"], r20["provenance"]
+    assert p30["config"]["control"]["omega_n"] == 30.0 and p20["config"]["control"]["omega_n"] == 20.0
+    assert [k for k, _, _ in diff(p20, p30) if k.startswith("config.")] == ["config.control.omega_n"]
+    assert p30["robot"]["urdf_sha256"] == _sha(BIPED7_URDF) and p30["family"]["sha256"] == _sha(BIPED7_FAMILY)
+    for name in ("pin", "proxsuite", "casadi", "numpy"):
+        assert p30["versions"][name] == metadata.version(name)
