@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib.util
 import json
 import subprocess
 import sys
@@ -89,33 +90,58 @@ def test_play_writes_a_json_summary(tmp_path):
 
 
 # -- settings from the command line, and the provenance of every report -------------------------------
-ALL_SCRIPTS = ["push_sweep.py", "avoid_hole.py", "play.py", "make_figures.py", "optimize_gaits.py", "bench.py",
-               "viewer_png.py"]
+#: Every script, including ones added later: each must take the settings options and record provenance.
+ALL_SCRIPTS = sorted(p.name for p in SCRIPTS.glob("*.py"))
 
 
 def _sha(path: Path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def _script(name: str):
+    """A script as a module (scripts/ is not a package), imported once per test session."""
+    if name not in _MODULES:
+        spec = importlib.util.spec_from_file_location(f"script_{name[:-3]}", SCRIPTS / name)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        _MODULES[name] = module
+    return _MODULES[name]
+
+
+_MODULES: dict = {}
+
+
+def call(capsys, script: str, *args: str) -> tuple[int, str, str]:
+    """(exit status, stdout, stderr) of a script's main() run in this process until it exits.
+
+    In-process, so that the per-script checks below cost no interpreter start-up; they all end
+    while the command line is parsed, before any work.
+    """
+    with pytest.raises(SystemExit) as info:
+        _script(script).main(list(args))
+    out = capsys.readouterr()
+    return info.value.code, out.out, out.err
+
+
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
-def test_every_script_takes_config_and_set(script, tmp_path):
+def test_every_script_takes_config_and_set(script, tmp_path, capsys):
     """--config then --set, resolved and printed as TOML before anything runs; the TOML reads back."""
     path = tmp_path / "c.toml"
     path.write_text("[control]\nomega_n = 25\nk1 = 50\n")
-    out = run(script, "--config", str(path), "--set", "control.omega_n=30", "--print-config")
-    assert out.returncode == 0, out.stderr
-    assert "omega_n = 30.0" in out.stdout and "k1 = 50.0" in out.stdout and "mu = 0.7" in out.stdout
+    code, out, err = call(capsys, script, "--config", str(path), "--set", "control.omega_n=30", "--print-config")
+    assert code == 0, err
+    assert "omega_n = 30.0" in out and "k1 = 50.0" in out and "mu = 0.7" in out
     printed = tmp_path / "printed.toml"
-    printed.write_text(out.stdout)
+    printed.write_text(out)
     assert config_io.load_toml(printed) == config_io.resolve(path, ["control.omega_n=30"])
 
 
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
-def test_every_script_refuses_an_unknown_setting(script):
-    out = run(script, "--set", "control.omgea_n=30")
-    assert out.returncode == 2 and not out.stdout
-    assert out.stderr.strip() == (f"{script}: error: --set control.omgea_n=30: unknown setting control.omgea_n; "
-                                  "did you mean control.omega_n? (see --help)")
+def test_every_script_refuses_an_unknown_setting(script, capsys):
+    code, out, err = call(capsys, script, "--set", "control.omgea_n=30")
+    assert code == 2 and not out
+    assert err.strip() == (f"{script}: error: --set control.omgea_n=30: unknown setting control.omgea_n; "
+                           "did you mean control.omega_n? (see --help)")
 
 
 def _bad_toml(tmp_path: Path) -> Path:
@@ -135,15 +161,15 @@ def _bad_toml(tmp_path: Path) -> Path:
     (["--config", "BAD"], "bad.toml: not valid TOML: Invalid value (at line 2, column 11)"),
     (["--config", "MISSING"], "missing.toml: cannot read the configuration file (No such file or directory)"),
 ])
-def test_bad_settings_are_one_line_before_any_work(args, message, tmp_path):
+def test_bad_settings_are_one_line_before_any_work(args, message, tmp_path, capsys):
     """One line, status 2, no progress bar, no output and no report: nothing ran."""
     args = [str(_bad_toml(tmp_path)) if a == "BAD" else str(tmp_path / "missing.toml") if a == "MISSING" else a
             for a in args]
     report = tmp_path / "r.json"
-    out = run("push_sweep.py", *args, "--json", str(report))
-    assert out.returncode == 2, (out.stdout, out.stderr)
-    assert len(out.stderr.strip().splitlines()) == 1 and message in out.stderr and "Traceback" not in out.stderr
-    assert not out.stdout and "push trials" not in out.stderr and not report.exists()
+    code, out, err = call(capsys, "push_sweep.py", *args, "--json", str(report))
+    assert code == 2, (out, err)
+    assert len(err.strip().splitlines()) == 1 and message in err and "Traceback" not in err
+    assert not out and "push trials" not in err and not report.exists()
 
 
 @pytest.mark.parametrize("script, has_family", [("push_sweep.py", True), ("avoid_hole.py", False),
