@@ -200,26 +200,25 @@ def read(path: str | Path) -> dict[str, Any]:
     raise ValueError(f"{path}: no \"provenance\" entry")
 
 
-def flatten(value: Any, prefix: str = "") -> dict[str, Any]:
-    """{'a.b.0': leaf, ...}: nested dicts and lists as dotted keys, for a line-by-line comparison."""
-    if isinstance(value, Mapping):
-        items = [(str(k), v) for k, v in value.items()]
-    elif isinstance(value, list) and any(isinstance(v, (Mapping, list)) for v in value):
-        items = [(str(i), v) for i, v in enumerate(value)]
-    else:
-        return {prefix: value}
-    out: dict[str, Any] = {}
-    for key, v in items:
-        out.update(flatten(v, f"{prefix}.{key}" if prefix else key))
-    return out
+def diff(a: Any, b: Any, prefix: str = "") -> list[tuple[str, Any, Any]]:
+    """(dotted key, value in a, value in b) for every entry that differs, e.g. ``config.control.omega_n``.
 
-
-def diff(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[tuple[str, Any, Any]]:
-    """(dotted key, value in a, value in b) for every leaf that differs; a missing leaf is ``<absent>``."""
-    fa, fb = flatten(a), flatten(b)
+    Tables (dicts) and lists are compared entry by entry; an entry only one side has is
+    ``<absent>`` on the other.
+    """
     missing = "<absent>"
-    keys = list(fa) + [k for k in fb if k not in fa]
-    return [(k, fa.get(k, missing), fb.get(k, missing)) for k in keys if fa.get(k, missing) != fb.get(k, missing)]
+    if isinstance(a, Mapping) and isinstance(b, Mapping):
+        keys = [str(k) for k in a] + [str(k) for k in b if k not in a]
+        pairs = [(k, a.get(k, missing), b.get(k, missing)) for k in keys]
+    elif (isinstance(a, list) and isinstance(b, list) and len(a) == len(b)
+          and any(isinstance(v, (Mapping, list)) for v in a + b)):
+        pairs = [(str(i), x, y) for i, (x, y) in enumerate(zip(a, b, strict=True))]
+    else:
+        return [] if a == b else [(prefix, a, b)]
+    out: list[tuple[str, Any, Any]] = []
+    for key, x, y in pairs:
+        out += diff(x, y, f"{prefix}.{key}" if prefix else key)
+    return out
 
 
 def _main(argv: list[str] | None = None) -> int:
@@ -240,13 +239,18 @@ def _main(argv: list[str] | None = None) -> int:
         rows = [("provenance." + k, x, y) for k, x, y in diff(read(args.a), read(args.b))]
         if args.results:
             reports = [json.loads(p.read_text(encoding="utf-8")) for p in (args.a, args.b)]
-            rows += diff(*({k: v for k, v in r.items() if k != "provenance"} for r in reports))
+            results = [{k: v for k, v in r.items() if k != "provenance"} for r in reports]
+            rows += diff(results[0], results[1])
     except (OSError, ValueError) as exc:
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
-    for key, x, y in rows:
-        print(f"{key}: {json.dumps(x)} -> {json.dumps(y)}")
-    if not rows:
-        print("made the same way" + (", with the same results" if args.results else ""))
+    try:
+        for key, x, y in rows:
+            print(f"{key}: {json.dumps(x)} -> {json.dumps(y)}")
+        if not rows:
+            print("made the same way" + (", with the same results" if args.results else ""))
+        sys.stdout.flush()
+    except BrokenPipeError:  # piped into `head`: the reader has all it wants
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 1 if rows else 0
 
 

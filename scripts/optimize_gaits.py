@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     total = time.perf_counter() - t0
     # The family records what made it; the report and figures add the file's hash.
     path = family.save(args.out, cli.report_provenance(parser, args, biped, simulates=False))
-    provenance = cli.report_provenance(parser, args, biped, family, simulates=False)
+    provenance = cli.report_provenance(parser, args, biped, path, simulates=False)
     preferred = family.gaits[0]
     print(f"preferred gait: p1* = {preferred.step_length:.4f} m, T* = {preferred.duration:.4f} s, "
           f"cost = {preferred.cost:.2f} N^2 m^2 s (paper: 0.462 m, 0.462 s)")

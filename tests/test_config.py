@@ -263,6 +263,7 @@ def test_family_files_record_provenance_and_old_ones_still_load(setup, tmp_path)
     biped, family = setup
     record = provenance(DEFAULT, biped, engine=None, command=["optimize_gaits.py"])
     path = save_family(family, tmp_path / "f.npz", record)
+    assert family.path == BIPED7_FAMILY  # saving a copy does not change where the family came from
     loaded = load_family(path, biped)
     assert loaded.provenance == json.loads(json.dumps(record)) and loaded.path == path
     assert read(path) == loaded.provenance

@@ -99,7 +99,7 @@ class Family:
         fit_errors: Max |q1d(p1_i, t) - q_i(t)| over the step for each gait [rad].
         fit_velocity_errors: Same for the velocities [rad/s].
         urdf_sha256, settings: What the family was made from (see ``storage``).
-        path: The file it was loaded from or last saved to (None: only in memory).
+        path: The file it was loaded from (None: made in memory).
         provenance: What made it, as its file records it (``provenance.provenance``; None
             for a family only in memory or a file written before files recorded it).
 

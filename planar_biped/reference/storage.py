@@ -35,7 +35,8 @@ def save_family(family: Family, path: str | Path, provenance: dict[str, Any] | N
     """Write a versioned .npz: coefficients, the nine gaits, the URDF hash, the settings, the provenance.
 
     Args:
-        family: the family to write; its ``path`` and ``provenance`` become the file's.
+        family: the family to write (unchanged: ``load_family`` of the file gives its ``path`` and
+            ``provenance``).
         path: the file to write; parent directories are created.
         provenance: what made the family (``provenance.provenance``, e.g. with the command
             line); by default the versions and commit of this process.
@@ -67,7 +68,6 @@ def save_family(family: Family, path: str | Path, provenance: dict[str, Any] | N
         gait_info=np.array(json.dumps([{"active": list(x.active), "status": x.status} for x in g])),
         fit_errors=family.fit_errors, fit_velocity_errors=family.fit_velocity_errors,
     )
-    family.path, family.provenance = path, record
     return path
 
 
