@@ -35,6 +35,7 @@ _EXPORTS = {
     "SimConfig": "config", "PushProtocol": "config", "DEFAULT": "config",
     "PlanarBipedError": "errors", "RobotModelError": "errors", "StateError": "errors",
     "ParameterError": "errors", "FamilyError": "errors", "OptimisationError": "errors",
+    "ConfigError": "errors", "FamilySettingsError": "errors",
     # the robot
     "Biped": "model", "StanceModel": "model", "ReducedDynamics": "model", "State": "model",
     "ImpactResult": "model", "impact": "model", "Q1_NAMES": "model", "BIPED7_URDF": "robots",
@@ -65,6 +66,7 @@ __all__ = [
     "BIPED7_URDF",
     "Biped",
     "Config",
+    "ConfigError",
     "ConstantTorque",
     "ContactConfig",
     "ControlConfig",
@@ -73,6 +75,7 @@ __all__ = [
     "Event",
     "Family",
     "FamilyError",
+    "FamilySettingsError",
     "Gait",
     "GaitConfig",
     "GaitOptimiser",
@@ -139,7 +142,9 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
     from .config import DEFAULT, Config, ContactConfig, ControlConfig, GaitConfig, PushProtocol, SimConfig
     from .control import STRATEGIES, AccelerationQP, AdaptiveController, QPResult, QPStatus, TickInfo
     from .errors import (
+        ConfigError,
         FamilyError,
+        FamilySettingsError,
         OptimisationError,
         ParameterError,
         PlanarBipedError,

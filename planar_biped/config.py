@@ -39,9 +39,6 @@ from .errors import ConfigError
 
 T = TypeVar("T")
 
-#: The metadata keys of ``setting`` (a field's unit and the constraints on its value).
-BOUNDS = ("ge", "gt", "le", "lt")
-
 
 def setting(default: T, unit: str = "", *, ge: float | None = None, gt: float | None = None,
             le: float | None = None, lt: float | None = None, min_items: int | None = None,
@@ -110,7 +107,7 @@ def _kind(hint: Any) -> str:
 
 
 class _Mismatch(Exception):
-    """A value does not fit a field (caught by ``_check_field``, which raises the ConfigError)."""
+    """A value does not fit a field's type (``Section.__post_init__`` turns it into a ConfigError)."""
 
 
 def _coerce(hint: Any, value: Any) -> Any:
@@ -155,9 +152,10 @@ def _coerce(hint: Any, value: Any) -> Any:
 
 
 def _in_range(value: Any, meta: typing.Mapping[str, Any]) -> bool:
-    numbers_ = [v for v in (value if isinstance(value, tuple) else (value,))
-                if isinstance(v, (int, float)) and not isinstance(v, bool)]
-    for v in numbers_:
+    """Every number of ``value`` (a scalar or a tuple) within the field's bounds, and a tuple's length and order."""
+    values = [v for v in (value if isinstance(value, tuple) else (value,))
+              if isinstance(v, (int, float)) and not isinstance(v, bool)]
+    for v in values:
         if ((meta.get("ge") is not None and not v >= meta["ge"]) or (meta.get("gt") is not None and not v > meta["gt"])
                 or (meta.get("le") is not None and not v <= meta["le"])
                 or (meta.get("lt") is not None and not v < meta["lt"])):
