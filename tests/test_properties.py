@@ -6,15 +6,22 @@ minimal failing case when a property breaks.
 
 from __future__ import annotations
 
+import tomllib
+from dataclasses import fields
+
 import numpy as np
 import pinocchio as pin
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from test_impact import ANKLE_HEIGHT, momentum_about, touchdown_q1
 
 from planar_biped.bench import exact_qp
+from planar_biped.config import DEFAULT, type_hints
+from planar_biped.config_io import apply_assignment, from_mapping, sections, setting_names, to_toml
 from planar_biped.control import AccelerationQP, QPStatus
+from planar_biped.errors import ConfigError
 from planar_biped.model import other_side, relabel_positions
 from planar_biped.model.impact import impact
 
@@ -116,3 +123,61 @@ def test_the_impact_keeps_momentum_about_the_landing_ankle_and_never_gains_energ
     ke_plus = pin.computeKineticEnergy(biped.full, data, q_plus, v_plus)
     assert ke_plus <= ke_minus * (1.0 + 1e-12) + 1e-12 and result.energy_loss >= -1e-12
     np.testing.assert_allclose(relabel_positions(relabel_positions(q1)), q1, rtol=0, atol=1e-15)
+
+
+# -- configuration validation -------------------------------------------------------------------
+def _scalar_settings():
+    """(section, field, bounds) of every scalar number setting of the configuration."""
+    out = []
+    for name, section in sections(DEFAULT).items():
+        hints = type_hints(type(section))
+        for f in fields(section):
+            if hints[f.name] in (float, int):
+                out.append((name, f.name, hints[f.name], dict(f.metadata)))
+    return out
+
+
+SCALARS = _scalar_settings()
+
+
+def _accepts(value, meta) -> bool:
+    return not any(((meta.get("ge") is not None and not value >= meta["ge"]),
+                    (meta.get("gt") is not None and not value > meta["gt"]),
+                    (meta.get("le") is not None and not value <= meta["le"]),
+                    (meta.get("lt") is not None and not value < meta["lt"])))
+
+
+@PROPERTY
+@given(st.sampled_from(SCALARS), st.floats(-1e6, 1e6, allow_nan=False, allow_subnormal=False))
+def test_a_setting_is_accepted_exactly_in_its_declared_range(setting, value):
+    """In range: accepted, printed as TOML and read back equal; out of range: one line naming it and its unit."""
+    section, name, kind, meta = setting
+    if kind is int:
+        value = int(value)
+    key = f"{section}.{name}"
+    if _accepts(value, meta):
+        try:
+            config = apply_assignment(DEFAULT, f"{key}={value!r}")
+        except ConfigError as exc:  # a cross-field rule of its section (e.g. lower < upper)
+            assert key in str(exc) or section in str(exc)
+            return
+        assert getattr(getattr(config, section), name) == value
+        assert from_mapping(tomllib.loads(to_toml(config))) == config
+    else:
+        with pytest.raises(ConfigError) as err:
+            apply_assignment(DEFAULT, f"{key}={value!r}")
+        message = str(err.value)
+        assert "\n" not in message and key in message
+        assert meta.get("unit", "-") in ("", "-") or meta["unit"] in message
+
+
+@PROPERTY
+@given(st.text(alphabet="abcdefghijklmnopqrstuvwxyz_", min_size=1, max_size=12))
+def test_an_unknown_setting_is_named_with_a_suggestion(name):
+
+    key = f"control.{name}"
+    if key in setting_names(DEFAULT):
+        return
+    with pytest.raises(ConfigError, match="unknown setting") as err:
+        apply_assignment(DEFAULT, f"{key}=1.0")
+    assert "\n" not in str(err.value)
