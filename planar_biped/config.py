@@ -134,13 +134,23 @@ class PushProtocol:
 
 @dataclass(frozen=True)
 class Config:
-    """All defaults, grouped by the part of the pipeline that uses them."""
+    """All defaults, grouped by the part of the pipeline that uses them.
+
+    The settings measured in metres or tied to the robot's size (``GaitConfig.speed`` and
+    ``step_lengths``, ``ControlConfig.p1_domain``, ``SimConfig.hip_min_height``) are given
+    for a robot whose leg, hip axis to sole, is ``reference_leg_length`` (biped7's);
+    ``RobotSpec.configure`` / ``Biped.configure`` scale them to another robot.
+
+    Attributes:
+        reference_leg_length: the leg length [m] the size-dependent defaults are for.
+    """
 
     contact: ContactConfig = field(default_factory=ContactConfig)
     gait: GaitConfig = field(default_factory=GaitConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
+    reference_leg_length: float = 0.85
 
 
 DEFAULT = Config()

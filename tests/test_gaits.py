@@ -66,7 +66,7 @@ def test_casadi_impact_equals_impact_law(biped, functions, rng):
     stance = biped.stance["left"]
     for q1, dq1, _ in _states(rng):
         ref = impact(stance, q1, dq1)
-        _, impulse, lift = functions.impact(q1, dq1)
+        _, impulse, lift, _ = functions.impact(q1, dq1)
         np.testing.assert_allclose(functions.impact_velocity(q1, dq1), ref.dq1, rtol=0, atol=1e-9)
         np.testing.assert_allclose(impulse, ref.impulse, rtol=0, atol=1e-9)
         np.testing.assert_allclose(lift, ref.liftoff_velocity, rtol=0, atol=1e-9)

@@ -131,7 +131,7 @@ def test_impact_through_the_stance_models(biped, rng, side):
     stance, new_stance = biped.stance[side], biped.stance[other_side(side)]
     for q1, dq1 in touchdown_states(rng, 4):
         result = impact(stance, q1, dq1)
-        _, v_plus, _, _ = impact_solve(stance, q1, dq1)
+        _, v_plus, *_ = impact_solve(stance, q1, dq1)
         data = stance.floating.createData()
         pin.forwardKinematics(stance.floating, data, stance.q, v_plus)
         fid = stance.floating.getFrameId("swing_ankle")

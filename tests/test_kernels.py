@@ -34,15 +34,23 @@ def test_tracking_terms_solve_the_mid_interval_law(rng):
     J = rng.normal(size=(5, 2))
     dpm, ddp = rng.normal(size=2), rng.normal(size=2)
     h, kp, kd = 5e-4, 400.0, 40.0
-    sje, sce, qm, dqm = tracking.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, STANCE_SIGN)
+    row = rng.normal(size=(1, 5))  # a further joint, a fixed combination of the five (a slaved ankle)
+    sje, sce, qm, dqm = tracking.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, STANCE_SIGN, row)
     s = STANCE_SIGN
-    v = (sje @ ddp + sce) * s
+    v = (sje[:5] @ ddp + sce[:5]) * s
     # v satisfies (14) at the mid-interval state it produces itself.
     q_mid, dq_mid = q + h * dq + 0.5 * h * h * v, dq + h * v
     law = J @ ddp + n - kp * (q_mid - qd) - kd * (dq_mid - J @ dpm)
     np.testing.assert_allclose(v, law, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(qm * s, q_mid, atol=1e-15)
-    np.testing.assert_allclose(dqm * s, dq_mid, atol=1e-15)
+    np.testing.assert_allclose(qm[:5] * s, q_mid, atol=1e-15)
+    np.testing.assert_allclose(dqm[:5] * s, dq_mid, atol=1e-15)
+    # The further joint follows its row in the signed coordinates.
+    for got, signed in ((sje[5], sje[:5]), (sce[5], sce[:5]), (qm[5], qm[:5]), (dqm[5], dqm[:5])):
+        np.testing.assert_allclose(got, row[0] @ signed, rtol=1e-13, atol=1e-15)
+    # Without a further joint, the five are the same numbers.
+    plain = tracking.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, kp, kd, STANCE_SIGN, np.zeros((0, 5)))
+    for a, b in zip(plain, (sje[:5], sce[:5], qm[:5], dqm[:5]), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_affine_map_uses_the_symmetric_mass_matrix(biped, rng):

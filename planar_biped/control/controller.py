@@ -10,6 +10,11 @@ Each tick the controller
 4. picks p_ddot closest to the regulation (16) subject to (15) with ProxSuite (17);
 5. returns u = M'_1 v + N'_1 q1_dot + G'_1.
 
+With massive feet (6 torques of (7)) the swing ankle's torque, the one that keeps the
+swing foot flat, is part of (13): the QP bounds it with the others, ``TickInfo.commanded``
+reports it, and ``torque`` returns the five torques of q1 only, since the plant produces
+the swing ankle's through its foot-flat constraint (``sim.plant``).
+
 The QP is built once per controller and updated and warm-started every tick
 (``qp.AccelerationQP``). When it is infeasible the controller takes the least-violating
 p_ddot of a slack QP (also built once), flags the tick and carries on.
@@ -58,8 +63,9 @@ class TickInfo(NamedTuple):
         dp: (p1_dot [m/s], p2_dot [-]).
         ddp: (p1_ddot [m/s^2], p2_ddot [1/s]) chosen for the hold interval.
         qp_status: how ddp was chosen (``QPStatus``).
-        commanded: the commanded [lambda (3); u' (5)] in the stance model's order and signs
-            (``experiments.analysis.commanded`` splits it into wrench and torques).
+        commanded: the commanded [lambda (3); u' (nj)] in the stance model's order and signs,
+            the swing ankle's torque last with massive feet (``experiments.analysis.commanded``
+            splits it into wrench and torques).
     """
 
     p: tuple[float, float]
@@ -119,6 +125,11 @@ class AdaptiveController:
         self._q = {s: pin.neutral(m) for s, m in self._models.items()}
         self._v = {s: np.zeros(m.nv) for s, m in self._models.items()}
         self._zero = np.zeros(self._models["left"].nv)
+        stance = biped.stance["left"]
+        self._nj = stance.nj
+        self._joint_sign = stance.joint_sign
+        # A massive swing foot's ankle is a further joint, slaved to the five: its row.
+        self._extra = np.zeros((0, NQ1)) if stance.nj == NQ1 else stance.swing_row[None, :].copy()
         self.p1_ref = family.p1_star
         self.qp_recorder: list | None = None
         self.reset()
@@ -131,7 +142,7 @@ class AdaptiveController:
         self.ddp = (0.0, 0.0)
         self._t_last = t
         self._info = TickInfo((self._p1, self._p2), (self._dp1, self._dp2), (0.0, 0.0), QPStatus.NONE,
-                              np.zeros(NQ1 + 3))
+                              np.zeros(self._nj + 3))
 
     def snapshot(self) -> tuple:
         """The controller's state, for ``sim.loop.run_until``.
@@ -229,7 +240,7 @@ class AdaptiveController:
 
     # -- one tick -------------------------------------------------------------------------
     def torque(self, t: float, state: State) -> np.ndarray:
-        """Torques u [N m] for the hold interval starting at ``t`` [s] (13)."""
+        """Torques u [N m] of q1's five joints for the hold interval starting at ``t`` [s] (13)."""
         self._advance(t)
         q, dq = state.q1, state.dq1
         side = state.side
@@ -245,7 +256,7 @@ class AdaptiveController:
         # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
         qs, vs = self._q[side], self._v[side]
         sje, sce, qs[3:], vs[3:] = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,
-                                                  STANCE_SIGN)
+                                                  STANCE_SIGN, self._extra)
         # (7)-(8): [lambda; u'] = M (S v) + N q_dot + G, affine in p_ddot as WJ p_ddot + base.
         model, data = self._models[side], self._data[side]
         M = pin.crba(model, data, qs)
@@ -257,10 +268,10 @@ class AdaptiveController:
             ddp1, ddp2, status = self._solve_qp(ddp_x, WJ, base)
         else:  # 'none': pure tracking of the fixed trajectory
             ddp1 = ddp2 = 0.0
-        commanded, u = command(WJ, base, ddp1, ddp2, STANCE_SIGN)
+        commanded, u = command(WJ, base, ddp1, ddp2, self._joint_sign)
         self._ddp1, self._ddp2 = ddp1, ddp2
         self._info = TickInfo((p1, p2), (dp1, dp2), (ddp1, ddp2), status, commanded)
-        return u
+        return u if self._nj == NQ1 else u[:NQ1]
 
     def _solve_qp(self, ddp_x: tuple[float, float], WJ: np.ndarray,
                   base: np.ndarray) -> tuple[float, float, QPStatus]:

@@ -16,7 +16,7 @@ from ..model.coordinates import NQ1
 
 
 @njit(cache=True)
-def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign):
+def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign, extra):
     """The PD law (14) at the middle of the hold interval, v = Je p_ddot + ce, in closed form.
 
     The mid-interval state q + h dq + h^2/2 v, dq + h v depends on v itself; (14) is
@@ -37,18 +37,21 @@ def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign):
         h: half the hold interval [s]; 0 evaluates the law at the start.
         kp: stiffness K of (14) [1/s^2].
         kd: damping Lambda of (14) [1/s].
-        sign: (5,) signs S from q1 to the stance model's joint coordinates.
+        sign: (5,) signs from q1 to the stance model's joint coordinates.
+        extra: (e, 5) rows of the stance model's further joints in the signed five
+            (e = 1 for a massive swing foot's slaved ankle, 0 otherwise).
 
     Returns:
-        (S Je (5, 2), S ce (5,), S q_mid (5,), S dq_mid (5,)): all in the stance model's
-        coordinates (S = ``sign``), ready for Pinocchio.
+        (S Je (5 + e, 2), S ce (5 + e,), S q_mid (5 + e,), S dq_mid (5 + e,)): all in the
+        stance model's coordinates (S = ``sign``, then ``extra``), ready for Pinocchio.
     """
     hh = 0.5 * h * h
     scale = 1.0 / (1.0 + kp * hh + kd * h)
-    sje = np.empty((NQ1, 2))
-    sce = np.empty(NQ1)
-    qm = np.empty(NQ1)
-    dqm = np.empty(NQ1)
+    nj = NQ1 + extra.shape[0]
+    sje = np.empty((nj, 2))
+    sce = np.empty(nj)
+    qm = np.empty(nj)
+    dqm = np.empty(nj)
     for i in range(NQ1):
         jdp = J[i, 0] * dpm0 + J[i, 1] * dpm1
         ce = (n[i] + kd * (jdp - dq[i]) - kp * (q[i] + h * dq[i] - qd[i])) * scale
@@ -61,22 +64,32 @@ def tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign):
         sce[i] = s * ce
         qm[i] = s * (q[i] + h * dq[i] + hh * v_guess)
         dqm[i] = s * (dq[i] + h * v_guess)
+    for r in range(extra.shape[0]):
+        k = NQ1 + r
+        sje[k, 0] = sje[k, 1] = sce[k] = qm[k] = dqm[k] = 0.0
+        for i in range(NQ1):
+            c = extra[r, i]
+            sje[k, 0] += c * sje[i, 0]
+            sje[k, 1] += c * sje[i, 1]
+            sce[k] += c * sce[i]
+            qm[k] += c * qm[i]
+            dqm[k] += c * dqm[i]
     return sje, sce, qm, dqm
 
 
 @njit(cache=True)
 def affine_wrench_torque(M, rnea0, sje, sce):
-    """[lambda; u'] = W (S J p_ddot + S c) + rnea(q, dq, 0) as (WJ (8, 2), base (8,)), (7)-(8).
+    """[lambda; u'] = W (S J p_ddot + S c) + rnea(q, dq, 0) as (WJ (nv, 2), base (nv,)), (7)-(8).
 
     Args:
-        M: the stance model's mass matrix (8, 8) from crba, of which only the upper
-            triangle is filled; W = M[:, 3:].
-        rnea0: rnea(q, dq, 0) (8,), the wrench and torques at zero acceleration.
-        sje: S Je (5, 2) from ``tracking_terms``.
-        sce: S ce (5,) from ``tracking_terms``.
+        M: the stance model's mass matrix (nv, nv) from crba (nv = 3 + nj: 8, or 9 with a
+            massive swing foot), of which only the upper triangle is filled; W = M[:, 3:].
+        rnea0: rnea(q, dq, 0) (nv,), the wrench and torques at zero acceleration.
+        sje: S Je (nj, 2) from ``tracking_terms``.
+        sce: S ce (nj,) from ``tracking_terms``.
 
     Returns:
-        (WJ (8, 2), base (8,)).
+        (WJ (nv, 2), base (nv,)).
     """
     nv = M.shape[0]
     WJ = np.zeros((nv, 2))
@@ -96,10 +109,10 @@ def qp_rows(G, g, WJ, base, free0, free1, fixed_value, C, d):
     """Fill the first rows of the QP (17): G (WJ x + base) <= g over the free p_ddot entries.
 
     Args:
-        G: constraint rows (m, 8) of (9)-(10), with the QP's CoP margin, acting on [lambda; u'].
+        G: constraint rows (m, nv) of (9)-(10), with the QP's CoP margin, acting on [lambda; u'].
         g: their bounds (m,).
-        WJ: d[lambda; u']/dp_ddot (8, 2) from ``affine_wrench_torque``.
-        base: [lambda; u'] at p_ddot = 0 (8,).
+        WJ: d[lambda; u']/dp_ddot (nv, 2) from ``affine_wrench_torque``.
+        base: [lambda; u'] at p_ddot = 0 (nv,).
         free0: index (0 or 1) of the first free p_ddot entry.
         free1: index of the second free entry, or < 0 for one free entry (``free0``); the
             other entry is then held at ``fixed_value`` and moved to the right-hand side.
@@ -129,17 +142,17 @@ def qp_rows(G, g, WJ, base, free0, free1, fixed_value, C, d):
 
 @njit(cache=True)
 def command(WJ, base, ddp0, ddp1, sign):
-    """The commanded [lambda; u'] = WJ p_ddot + base and the torques u = S u' [N m].
+    """The commanded [lambda; u'] = WJ p_ddot + base and the torques u = sign * u' [N m].
 
     Args:
-        WJ: d[lambda; u']/dp_ddot (8, 2).
-        base: [lambda; u'] at p_ddot = 0 (8,).
+        WJ: d[lambda; u']/dp_ddot (nv, 2).
+        base: [lambda; u'] at p_ddot = 0 (nv,).
         ddp0: the chosen p1_ddot [m/s^2].
         ddp1: the chosen p2_ddot [1/s].
-        sign: (5,) signs S from the stance model's joint coordinates to q1.
+        sign: (nv - 3,) signs from the stance model's joint torques to the URDF's.
 
     Returns:
-        ([lambda; u'] (8,), u (5,) [N m]).
+        ([lambda; u'] (nv,), u (nv - 3,) [N m]: the five of q1, then a massive swing foot's ankle).
     """
     nv = base.shape[0]
     out = np.empty(nv)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model.biped import Biped
-from ..model.coordinates import STANCE_SIGN
+from ..model.biped import LIMITED_JOINTS, Biped
+from ..model.stance import joint_signs
 from ..model.state import State
 from ..reference.protocol import ReferenceFamily
 from ..sim.types import SimLog
@@ -20,9 +20,12 @@ def tracking_error(log: SimLog, family: ReferenceFamily) -> np.ndarray:
 
 
 def commanded(log: SimLog) -> tuple[np.ndarray, np.ndarray]:
-    """(wrench (n, 3), torques u (n, 5)) that the control law commanded at each tick."""
+    """(wrench (n, 3), torques u (n, nj)) that the control law commanded at each tick.
+
+    nj is 5, or 6 with a massive swing foot's ankle.
+    """
     rows = log.controller["commanded"]
-    return rows[:, :3], rows[:, 3:] * STANCE_SIGN
+    return rows[:, :3], rows[:, 3:] * joint_signs(rows.shape[1] - 3)
 
 
 def commanded_violation(log: SimLog, biped: Biped) -> np.ndarray:
@@ -35,7 +38,21 @@ def commanded_violation(log: SimLog, biped: Biped) -> np.ndarray:
 def simulated_violation(log: SimLog, biped: Biped) -> float:
     """Worst violation of (11), no margin, by the simulated torques and wrench, push included [N or N m]."""
     G, g = biped.constraint_rows(0.0)
-    return float(np.max(np.concatenate([log.u, log.wrench], axis=1) @ G.T - g))
+    return float(np.max(np.concatenate([log.torques(biped.nj), log.wrench], axis=1) @ G.T - g))
+
+
+def joint_limit_excursion(log: SimLog, biped: Biped) -> tuple[float, str]:
+    """How far the simulated joints went past the URDF's position limits [rad] (<= 0: inside), and which joint.
+
+    The six joints are q1's five and the slaved swing ankle (``LIMITED_JOINTS``).
+    """
+    angles = biped.joint_positions(log.q1)
+    lo, hi = biped.position_limits[:, 0], biped.position_limits[:, 1]
+    excess = np.maximum(lo - angles, angles - hi)
+    if excess.size == 0:
+        return float("-inf"), ""
+    worst = np.unravel_index(int(np.argmax(excess)), excess.shape)
+    return float(excess[worst]), LIMITED_JOINTS[int(worst[1])]
 
 
 def initial_state(family: ReferenceFamily) -> State:

@@ -22,7 +22,7 @@ from ..reference.protocol import ReferenceFamily
 from ..sim.loop import LoopState
 from ..sim.plant import Plant
 from ..sim.types import Push, SimLog
-from .analysis import commanded_violation, simulated_violation
+from .analysis import commanded_violation, joint_limit_excursion, simulated_violation
 from .closed_loop import ControllerFactory, run_closed_loop
 from .setup import load_setup
 from .verdict import PushMonitor
@@ -45,6 +45,8 @@ class PushResult:
         p1_final, pace_final: p1 [m] and p2_dot at the end.
         commanded_violation: worst violation of (11) by the commanded u and wrench [N or N m].
         physical_violation: worst violation of (11) by the *simulated* wrench, push included.
+        joint_limit_excursion: how far a simulated joint went past its URDF position limit [rad]
+            (<= 0: inside; ``analysis.joint_limit_excursion``).
         duration: push duration [s].
         pushes: every push of the run.
         log: the simulation log (None unless kept).
@@ -62,6 +64,7 @@ class PushResult:
     physical_violation: float
     duration: float
     pushes: tuple[Push, ...] = ()
+    joint_limit_excursion: float = float("-inf")
     log: SimLog | None = field(default=None, repr=False)
 
     @property
@@ -211,4 +214,5 @@ def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = 
                       p1_final=float(ctrl.p[0]), pace_final=float(ctrl.dp[1]),  # type: ignore[attr-defined]
                       commanded_violation=float(np.max(commanded_violation(log, biped))),
                       physical_violation=simulated_violation(log, biped), duration=first.duration,
-                      pushes=tuple(pushes), log=log if keep_log else None)
+                      pushes=tuple(pushes), joint_limit_excursion=joint_limit_excursion(log, biped)[0],
+                      log=log if keep_log else None)

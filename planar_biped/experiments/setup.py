@@ -8,17 +8,21 @@ from ..config import DEFAULT, Config
 from ..model.biped import Biped
 from ..reference.family import Family
 from ..reference.storage import load_family
-from ..robots import BIPED7_FAMILY, BIPED7_URDF
 
 
 @lru_cache(maxsize=4)
-def load_setup(urdf: str = str(BIPED7_URDF), family_path: str = str(BIPED7_FAMILY),
+def load_setup(robot: str = "biped7", family_path: str | None = None,
                config: Config = DEFAULT) -> tuple[Biped, Family]:
     """(biped, family) built once per process and arguments.
 
+    Args:
+        robot: a built-in robot's name, a description (.toml) or a URDF (``model.load_spec``).
+        family_path: the family file (default: the robot's own, ``RobotSpec.family_path``).
+        config: the settings, the robot's (``Biped.configure``) for any robot but biped7.
+
     Raises:
-        RobotModelError: the URDF is missing or invalid.
+        RobotModelError: the description or URDF is missing or invalid.
         FamilyError: the family file is missing, corrupt, or made for another robot or settings.
     """
-    biped = Biped(urdf, config.contact)
+    biped = Biped(robot, config.contact)
     return biped, load_family(family_path, biped, config.gait)

@@ -19,7 +19,6 @@ from typing import NamedTuple
 from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
-from ..robots import BIPED7_FAMILY, BIPED7_URDF
 from ..sim.loop import LoopState
 from .closed_loop import make_plant, walk_until
 from .push import check_push_args, protocol_push, push_run
@@ -41,8 +40,9 @@ class TrialSpec:
         direction: 'forward', 'backward' or an angle from forward [deg].
         phase: start of the push as a fraction of T* into the step [-].
         duration: push duration [s].
-        config: every setting.
-        urdf, family_path: the robot and its family, loaded once per worker.
+        config: every setting (the robot's, ``Biped.configure``).
+        robot, family_path: the robot (a built-in name, a description or a URDF) and its
+            family file ('' for the robot's own), loaded once per worker.
         engine: the plant's name (``closed_loop.PLANTS``).
     """
 
@@ -52,7 +52,7 @@ class TrialSpec:
     phase: float
     duration: float
     config: Config
-    urdf: str
+    robot: str
     family_path: str
     engine: str = "rigid"
 
@@ -65,12 +65,15 @@ class Trial(NamedTuple):
         recovered: the commanded verdict (``docs/protocols.md``).
         reason: why not, or 'recovered'.
         physical_violation: worst violation of (11) by the simulated wrench, push included [N or N m].
+        joint_limit_excursion: how far a simulated joint went past its URDF position limit [rad]
+            (<= 0: every joint stayed inside its range).
     """
 
     force: float
     recovered: bool
     reason: str
     physical_violation: float
+    joint_limit_excursion: float = float("-inf")
 
 
 def run_trial(spec: TrialSpec) -> Trial:
@@ -80,17 +83,17 @@ def run_trial(spec: TrialSpec) -> Trial:
     once per process and setting (``walk_to_push``) and each trial resumes from it; the
     result is the one a run from rest gives.
     """
-    biped, family = load_setup(spec.urdf, spec.family_path, spec.config)
-    start = walk_to_push(spec.urdf, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
+    biped, family = load_setup(spec.robot, spec.family_path or None, spec.config)
+    start = walk_to_push(spec.robot, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
                    biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start)
-    return Trial(res.force, res.recovered, res.reason, res.physical_violation)
+    return Trial(res.force, res.recovered, res.reason, res.physical_violation, res.joint_limit_excursion)
 
 
 @lru_cache(maxsize=64)
-def walk_to_push(urdf: str, family_path: str, config: Config, engine: str, strategy: str, phase: float) -> LoopState:
+def walk_to_push(robot: str, family_path: str, config: Config, engine: str, strategy: str, phase: float) -> LoopState:
     """The nominal walk saved where the protocol's push at ``phase`` starts (cached per process)."""
-    biped, family = load_setup(urdf, family_path, config)
+    biped, family = load_setup(robot, family_path or None, config)
     t = protocol_push(0.0, family.T_star, "forward", phase, None, config).start
     return walk_until(biped, family, strategy, config, t, plant=make_plant(engine, biped, config))
 
@@ -121,6 +124,11 @@ class MaxPush:
     def physical_violation(self) -> float:
         """The physical check at the maximum push: how far the simulated wrench left (11)."""
         return next(t.physical_violation for t in self.trials if t.force == self.max_push_N)
+
+    @property
+    def joint_limit_excursion(self) -> float:
+        """At the maximum push, how far a simulated joint went past its URDF range [rad] (<= 0: inside)."""
+        return next(t.joint_limit_excursion for t in self.trials if t.force == self.max_push_N)
 
 
 #: The search as a coroutine: yields lists of forces [N], receives their trials, returns
@@ -196,8 +204,8 @@ class _Searches:
 
 def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = "forward",
                phase: float | None = None, duration: float | None = None, executor: Executor | None = None,
-               workers: int = 1, config: Config = DEFAULT, urdf: str | Path = BIPED7_URDF,
-               family_path: str | Path = BIPED7_FAMILY, progress: Callable[[int], None] | None = None,
+               workers: int = 1, config: Config = DEFAULT, robot: str | Path = "biped7",
+               family_path: str | Path | None = None, progress: Callable[[int], None] | None = None,
                lookahead: int = 2, engine: str = "rigid") -> dict[str, MaxPush]:
     """Maximum recoverable push per strategy, by the protocol of ``docs/protocols.md``.
 
@@ -212,9 +220,9 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
         duration: push duration [s] (``PushProtocol.duration``).
         executor: runs the trials (None: here, one by one).
         workers: how many grid forces each strategy's upward scan tries at once.
-        config: gains, step size and the push protocol.
-        urdf: the robot description each trial loads.
-        family_path: the reference family file each trial loads.
+        config: gains, step size and the push protocol (the robot's, ``Biped.configure``).
+        robot: the robot each trial loads: a built-in name, a description (.toml) or a URDF.
+        family_path: the reference family file each trial loads (default: the robot's own).
         progress: called with the number of trials finished, after each batch.
         lookahead: grid forces tried above the first failure to detect non-monotone results.
         engine: the plant (``closed_loop.PLANTS``).
@@ -229,7 +237,8 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
     phase = config.push.phase if phase is None else phase
     duration = config.push.duration if duration is None else duration
     check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none")
-    spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(urdf), str(family_path), engine)
+    spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(robot),
+                     "" if family_path is None else str(family_path), engine)
     searches = _Searches(strategies, spec, config, max(1, workers), lookahead)
     finished = 0
 

@@ -1,4 +1,4 @@
-"""The robot model: URDF loading, the stance models (7)-(8), the rows (9)-(11), the impact (6).
+"""The robot model: descriptions and URDF loading, the stance models (7)-(8), the rows (9)-(11), the impact (6).
 
 Pinocchio computes every dynamic quantity; ``casadi_twin`` (imported on demand, it needs
 CasADi) re-expresses the same model symbolically for the gait optimiser.
@@ -19,13 +19,15 @@ from .coordinates import (
     trunk_pitch,
 )
 from .impact import ImpactResult, impact, impact_solve, relabel_positions, relabel_velocities
-from .stance import ReducedDynamics, StanceModel, symmetrise
+from .spec import BUILTIN, FootSpec, LegNames, RobotSpec, load_spec
+from .stance import ReducedDynamics, StanceModel, joint_signs, symmetrise
 from .state import State
 from .urdf import FootGeometry, load_full_model, planar_root
 
 __all__ = [
-    "NQ1", "Q1_NAMES", "SIDES", "STANCE_SIGN", "SWING_ANKLE_ROW", "Biped", "FootGeometry", "ImpactResult",
-    "ReducedDynamics", "StanceModel", "State", "centre_of_pressure", "check_side", "check_vector", "constraint_rows",
-    "impact", "impact_solve", "load_full_model", "other_side", "planar_root", "relabel_positions",
-    "relabel_velocities", "swing_ankle_angle", "symmetrise", "to_rnea_order", "trunk_pitch",
+    "BUILTIN", "NQ1", "Q1_NAMES", "SIDES", "STANCE_SIGN", "SWING_ANKLE_ROW", "Biped", "FootGeometry", "FootSpec",
+    "ImpactResult", "LegNames", "ReducedDynamics", "RobotSpec", "StanceModel", "State", "centre_of_pressure",
+    "check_side", "check_vector", "constraint_rows", "impact", "impact_solve", "joint_signs", "load_full_model",
+    "load_spec", "other_side", "planar_root", "relabel_positions", "relabel_velocities", "swing_ankle_angle",
+    "symmetrise", "to_rnea_order", "trunk_pitch",
 ]

@@ -24,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import RobotModelError
-from .impact import BASE_PITCH, IMPACT_KEEP, relabel_velocities, solve_impact_kkt
+from .impact import BASE_PITCH, IMPACT_KEEP, relabel_velocities, solve_impact_kkt, solve_impact_kkt_massive
 
 _TOL = 1e-12
 _KINDS = {"JointModelPX": "PX", "JointModelPZ": "PZ", "JointModelRY": "RY"}
@@ -130,6 +130,10 @@ class PlanarTree:
 
     def frame_point(self, q, frame_name: str):
         """World (x, z) [m] of a Pinocchio frame's origin, as a 2-vector expression."""
+        return self.frame_pose(q, frame_name)[:2]
+
+    def frame_pose(self, q, frame_name: str):
+        """World (x [m], z [m], pitch about +y [rad]) of a Pinocchio frame, as a 3-vector expression."""
         if not self.model.existFrame(frame_name):
             raise RobotModelError(f"the model has no frame {frame_name!r}")
         frame = self.model.frames[self.model.getFrameId(frame_name)]
@@ -137,7 +141,7 @@ class PlanarTree:
         th, x, z = (0.0, 0.0, 0.0) if end < 0 else self._frames(q)[end]
         p = _planar_placement(frame.placement, f"frame {frame_name!r}")
         x, z = _moved(th, x, z, p.x, p.z)
-        return ca.vertcat(x, z)
+        return ca.vertcat(x, z, th + p.angle)
 
     # -- inverse dynamics ---------------------------------------------------------------
     def rnea(self, q, v, a):
@@ -244,68 +248,84 @@ class StanceFunctions:
     """CasADi functions of single support and of the impact, from a ``StanceModel``.
 
     All take and return the reduced coordinates q1 in URDF signs, like ``StanceModel``.
+    With massive feet the model's sixth joint, the swing ankle, follows q1 (its row of
+    ``StanceModel.S``) and its torque ends u.
 
     Attributes:
-        inverse_dynamics: (q1, dq1, ddq1) -> (u [N m] (5), lambda (f_t [N], f_n [N], m_y [N m])),
+        inverse_dynamics: (q1, dq1, ddq1) -> (u [N m] (nj), lambda (f_t [N], f_n [N], m_y [N m])),
             the dynamics (7)-(8) with the stance foot still.
         swing_sole: (q1, dq1) -> (position (x, z) [m], velocity [m/s]) of the swing sole
             relative to the stance sole; the foot is flat, so it moves with the swing ankle.
-        impact_terms: q1 -> (M (8x8) [kg, kg m, kg m^2], J_land (2x8), J_lift (2x8)): the
-            freed stance model's mass matrix and the (x, z) Jacobians of the landing (swing)
-            ankle and of the old stance ankle, the ingredients of the impact law (6).
+        impact_terms: q1 -> (M (nv x nv) [kg, kg m, kg m^2], J_land, J_lift (2 x nv)): the
+            freed stance model's mass matrix, the Jacobian of the landing foot (its ankle's
+            (x, z), and with massive feet its pitch) and the (x, z) Jacobian of the old stance
+            ankle, the ingredients of the impact law (6).
+        massive_feet: whether the landing foot is a body (``impact.solve_impact_kkt_massive``).
+        n_impulse: entries of the landing impulse Lambda (2, or 3 with its moment).
     """
 
     def __init__(self, stance, stance_sign: np.ndarray, ankle_height: float):
         model = stance.floating
         tree = PlanarTree(model)
-        nb = model.nv - len(stance_sign)  # base DOF of the freed stance foot
-        q1 = ca.SX.sym("q1", len(stance_sign))
-        dq1 = ca.SX.sym("dq1", len(stance_sign))
-        ddq1 = ca.SX.sym("ddq1", len(stance_sign))
-        sign = ca.DM(stance_sign)
+        n1 = len(stance_sign)
+        nb = model.nv - stance.nj  # base DOF of the freed stance foot
+        q1 = ca.SX.sym("q1", n1)
+        dq1 = ca.SX.sym("dq1", n1)
+        ddq1 = ca.SX.sym("ddq1", n1)
+        S = ca.DM(stance.S)  # q' = S q1, the swing ankle slaved when it is a joint
         zeros = ca.SX.zeros(nb)
-        q = ca.vertcat(zeros, sign * q1)
-        v = ca.vertcat(zeros, sign * dq1)
-        a = ca.vertcat(zeros, sign * ddq1)
+        q = ca.vertcat(zeros, S @ q1)
+        v = ca.vertcat(zeros, S @ dq1)
+        a = ca.vertcat(zeros, S @ ddq1)
         tau = tree.rnea(q, v, a)
         # With the base still, its generalised force is the contact wrench (C2 = I, (8)).
+        sign = ca.DM(stance.joint_sign)
         self.inverse_dynamics = ca.Function("inverse_dynamics", [q1, dq1, ddq1],
                                             [sign * tau[nb:], tau[:nb]], ["q1", "dq1", "ddq1"], ["u", "lam"])
         ankle = tree.frame_point(q, "swing_ankle")
         sole = ankle - ca.DM([0.0, ankle_height])
         self.swing_sole = ca.Function("swing_sole", [q1, dq1], [sole, ca.jtimes(sole, q1, dq1)],
                                       ["q1", "dq1"], ["pos", "vel"])
+        self.massive_feet = stance.massive_feet
         qf = ca.SX.sym("q", model.nq)
         af = ca.SX.sym("a", model.nv)
         Mf = ca.jacobian(tree.rnea(qf, ca.SX.zeros(model.nv), af), af)
-        Jland = ca.jacobian(tree.frame_point(qf, "swing_ankle"), qf)
+        landing = tree.frame_pose(qf, "swing_foot") if self.massive_feet else tree.frame_point(qf, "swing_ankle")
+        Jland = ca.jacobian(landing, qf)
         Jlift = ca.jacobian(tree.frame_point(qf, "stance_ankle_frame"), qf)
         full = ca.Function("terms", [qf], [ca.substitute(Mf, af, ca.SX.zeros(model.nv)), Jland, Jlift])
         self.impact_terms = ca.Function("impact_terms", [q1], full.call([q]), ["q1"], ["M", "J_land", "J_lift"])
         self.nb = nb
-        self.sign = np.asarray(stance_sign, dtype=float)
+        self.nj = stance.nj
+        self.n_impulse = 3 if self.massive_feet else 2
+        self.S = np.asarray(stance.S, dtype=float)
         pitch = [el.iv for el in tree.elements if el.iv < nb and el.kind == "RY"]
         if pitch != [BASE_PITCH]:
             raise RobotModelError("the stance model's base must have exactly one rotation, its pitch, "
                                   f"at velocity index {BASE_PITCH}")
         #: Index of the freed stance foot's pitch in the stance model's velocity.
         self.base_pitch = BASE_PITCH
-        #: The velocity entries the impact law solves for (``impact.IMPACT_KEEP``).
-        self.impact_keep = [int(i) for i in IMPACT_KEEP]
+        #: The velocity entries the impact law solves for: all but the pinned foot pitch.
+        self.impact_keep = ([i for i in range(model.nv) if i != BASE_PITCH] if self.massive_feet
+                            else [int(i) for i in IMPACT_KEEP])
 
-    def impact(self, q1: np.ndarray, dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def impact(self, q1: np.ndarray, dq1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """The impact law (6) solved numerically on these expressions (for checks and seeds).
 
         Returns:
-            (v+ of the freed stance model (pitch rate 0) [m/s, rad/s], Lambda (x, z) [N s],
-            lift-off velocity (vx, vz) of the old stance ankle [m/s]).
+            (v+ of the freed stance model (pitch rate 0) [m/s, rad/s], Lambda (x, z [N s], then
+            the moment about the landing ankle [N m s] with massive feet), lift-off velocity
+            (vx, vz) of the old stance ankle [m/s], the lifting ankle's impulse mu [N m s]).
         """
         M, J, J_lift = (np.array(m) for m in self.impact_terms(q1))
-        v_minus = np.concatenate([np.zeros(self.nb), self.sign * np.asarray(dq1, dtype=float)])
-        v_plus, impulse = solve_impact_kkt(M, J, v_minus)
-        return v_plus, impulse, J_lift @ v_plus
+        v_minus = np.concatenate([np.zeros(self.nb), self.S @ np.asarray(dq1, dtype=float)])
+        if self.massive_feet:
+            v_plus, impulse, mu = solve_impact_kkt_massive(M, J, v_minus)
+        else:
+            (v_plus, impulse), mu = solve_impact_kkt(M, J, v_minus), 0.0
+        return v_plus, impulse, J_lift @ v_plus, mu
 
     def impact_velocity(self, q1: np.ndarray, dq1: np.ndarray) -> np.ndarray:
         """Post-impact velocities [rad/s], relabelled (the landed foot is the new stance)."""
-        v_plus, _, _ = self.impact(q1, dq1)
+        v_plus, _, _, _ = self.impact(q1, dq1)
         return relabel_velocities(v_plus)

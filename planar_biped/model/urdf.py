@@ -1,80 +1,28 @@
-"""Loading and validating the biped's URDF into a trunk-rooted Pinocchio model.
+"""The trunk-rooted full model and what is read off it: the feet, per-joint arrays.
 
 The **full model** is rooted at the trunk with a planar floating base (x, z, pitch)
-composed of PX, PZ and RY joints. It is the model a user recognises (the URDF's joints and
-signs) and the independent reference the tests check the stance models against.
+composed of PX, PZ and RY joints (``spec.load_full_model`` builds it from a robot
+description). It is the model a user recognises (the URDF's joints and signs) and the
+independent reference the tests check the stance models against.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import RobotModelError
-from ..robots import BIPED7_URDF
-from .coordinates import SIDES, other_side
+from .coordinates import other_side
+from .spec import FOOT_POINTS, SYMMETRY_TOL, RobotSpec, load_full_model, planar_root
 
-#: Points of each foot, as URDF frames ``{side}_{point}``.
-FOOT_POINTS = ("sole", "heel", "toe")
-
-
-def planar_root() -> pin.JointModelComposite:
-    """A planar joint in the x-z plane: PX, PZ, then RY (``JointModelPlanar`` is the x-y plane)."""
-    root = pin.JointModelComposite(3)
-    root.addJoint(pin.JointModelPX())
-    root.addJoint(pin.JointModelPZ())
-    root.addJoint(pin.JointModelRY())
-    return root
-
-
-def load_full_model(urdf_path: str | Path = BIPED7_URDF) -> pin.Model:
-    """Load the URDF into Pinocchio, trunk-rooted with a planar floating base.
-
-    Args:
-        urdf_path: the robot description.
-
-    Returns:
-        The trunk-rooted model; its joints keep the URDF's names and signs.
-
-    Raises:
-        RobotModelError: the file is missing, is not a valid URDF, or lacks a link, joint
-            or frame the biped needs.
-    """
-    path = Path(urdf_path)
-    if not path.is_file():
-        raise RobotModelError(f"URDF not found: {path}. Pass the path of a biped URDF "
-                              f"(the project's is {BIPED7_URDF}).")
-    try:
-        model = pin.buildModelFromUrdf(str(path), planar_root())
-    except (RuntimeError, ValueError) as exc:
-        raise RobotModelError(f"could not parse URDF {path}: {exc}") from exc
-    missing = [f"{side}_{name}" for side in SIDES for name in ("hip", "knee", "ankle")
-               if not model.existJointName(f"{side}_{name}")]
-    missing += [f"{side}_{name}" for side in SIDES for name in ("foot", *FOOT_POINTS)
-                if not model.existFrame(f"{side}_{name}")]
-    if not model.existFrame("trunk"):
-        missing.append("trunk")
-    if missing:
-        raise RobotModelError(f"URDF {path} lacks {', '.join(missing)}: the biped needs a trunk "
-                              "and, per side, hip/knee/ankle joints, a foot link and sole/heel/toe frames.")
-    for side in SIDES:
-        parents = [model.names[model.parents[model.getJointId(f"{side}_{j}")]]
-                   for j in ("hip", "knee", "ankle")]
-        if parents != ["root_joint", f"{side}_hip", f"{side}_knee"]:
-            raise RobotModelError(f"URDF {path}: the {side} leg must be the chain trunk-hip-knee-ankle, "
-                                  f"found parents {parents}")
-    massive = [model.inertias[model.getJointId(f"{s}_{j}")].mass for s in SIDES for j in ("hip", "knee")]
-    if min(massive) <= 0.0 or model.inertias[1].mass <= 0.0:
-        raise RobotModelError(f"URDF {path}: trunk, thighs and shanks need a positive mass")
-    return model
+__all__ = ["FOOT_POINTS", "FootGeometry", "foot_geometry", "joint_array", "load_full_model", "planar_root"]
 
 
 @dataclass(frozen=True)
 class FootGeometry:
-    """The foot, read from the URDF frames, relative to the sole frame [m].
+    """The foot, read from the full model's frames, relative to the sole frame [m].
 
     Attributes:
         ankle_height: ankle above the sole [m].
@@ -91,8 +39,13 @@ class FootGeometry:
         """Heel to toe [m]."""
         return self.toe_x - self.heel_x
 
+    def agrees(self, other: FootGeometry, tol: float = SYMMETRY_TOL) -> bool:
+        """Whether ``other`` is the same foot within ``tol`` [m] (mirrored URDFs agree only to rounding)."""
+        return all(abs(a - b) <= tol for a, b in ((self.ankle_height, other.ankle_height),
+                                                  (self.heel_x, other.heel_x), (self.toe_x, other.toe_x)))
 
-def foot_geometry(full: pin.Model, side: str) -> FootGeometry:
+
+def foot_geometry(full: pin.Model, spec: RobotSpec, side: str) -> FootGeometry:
     """``side``'s foot geometry from the full model's frames at the zero pose.
 
     Raises:
@@ -102,22 +55,35 @@ def foot_geometry(full: pin.Model, side: str) -> FootGeometry:
     data = full.createData()
     q = pin.neutral(full)
     pin.framesForwardKinematics(full, data, q)
-    pos = {p: data.oMf[full.getFrameId(f"{side}_{p}")].translation for p in ("foot", *FOOT_POINTS)}
+    pos = {p: data.oMf[full.getFrameId(spec.foot_frame(side, p))].translation for p in FOOT_POINTS}
+    ankle = data.oMi[full.getJointId(spec.joint(side, "ankle"))].translation
     sole = pos["sole"]
-    if abs(pos["heel"][2] - sole[2]) > 1e-12 or abs(pos["toe"][2] - sole[2]) > 1e-12:
+    if abs(pos["heel"][2] - sole[2]) > SYMMETRY_TOL or abs(pos["toe"][2] - sole[2]) > SYMMETRY_TOL:
         raise RobotModelError(f"{side} heel, sole and toe must lie on one horizontal line at zero pose")
-    geometry = FootGeometry(ankle_height=float(pos["foot"][2] - sole[2]),
+    geometry = FootGeometry(ankle_height=float(ankle[2] - sole[2]),
                             heel_x=float(pos["heel"][0] - sole[0]), toe_x=float(pos["toe"][0] - sole[0]))
-    if abs(pos["foot"][0] - sole[0]) > 1e-12:
-        raise RobotModelError(f"{side}_sole must lie straight below the ankle")
+    if abs(ankle[0] - sole[0]) > SYMMETRY_TOL:
+        raise RobotModelError(f"{spec.foot_frame(side, 'sole')} must lie straight below the ankle")
     if not geometry.heel_x < 0.0 < geometry.toe_x:
         raise RobotModelError(f"{side} foot: the heel must be behind and the toe ahead of the sole frame")
     return geometry
 
 
-def joint_array(full: pin.Model, side: str, attribute: str) -> np.ndarray:
-    """A per-joint attribute of the full model (e.g. ``effortLimit``) in the order of q1 for ``side``'s stance."""
+def q1_joint_names(spec: RobotSpec, side: str) -> tuple[str, str, str, str, str]:
+    """The URDF joints of q1 for ``side``'s stance: stance ankle, knee, hip, swing hip, knee."""
     swing = other_side(side)
-    names = (f"{side}_ankle", f"{side}_knee", f"{side}_hip", f"{swing}_hip", f"{swing}_knee")
+    return (spec.joint(side, "ankle"), spec.joint(side, "knee"), spec.joint(side, "hip"),
+            spec.joint(swing, "hip"), spec.joint(swing, "knee"))
+
+
+def joint_array(full: pin.Model, spec: RobotSpec, side: str, attribute: str, swing_ankle: bool = False) -> np.ndarray:
+    """A per-joint attribute of the full model (e.g. ``effortLimit``) in the order of q1 for ``side``'s stance.
+
+    With ``swing_ankle``, the swing ankle's value follows the five of q1.
+    """
+    names = list(q1_joint_names(spec, side))
+    if swing_ankle:
+        names.append(spec.joint(other_side(side), "ankle"))
     values = getattr(full, attribute)
-    return np.array([values[full.joints[full.getJointId(n)].idx_v] for n in names])
+    index = "idx_q" if attribute.endswith("PositionLimit") else "idx_v"
+    return np.array([values[getattr(full.joints[full.getJointId(n)], index)] for n in names])

@@ -98,14 +98,15 @@ class Family:
         gaits: The nine optimal gaits the family was fitted to, preferred first.
         fit_errors: Max |q1d(p1_i, t) - q_i(t)| over the step for each gait [rad].
         fit_velocity_errors: Same for the velocities [rad/s].
-        urdf_sha256, settings: What the family was made from (see ``storage``).
+        urdf_sha256, settings, description_sha256: What the family was made from (see ``storage``).
 
     Raises:
         FamilyError: the coefficients do not have the shape (5, 5, 5).
     """
 
     def __init__(self, coefficients: np.ndarray, p1_star: float, T_star: float,
-                 domain: tuple[float, float], gaits: list[Gait], urdf_sha256: str, settings: dict[str, Any]):
+                 domain: tuple[float, float], gaits: list[Gait], urdf_sha256: str, settings: dict[str, Any],
+                 description_sha256: str = ""):
         self.coefficients = np.ascontiguousarray(coefficients, dtype=float)
         if self.coefficients.shape != (NQ1, NCOEF, NCOEF):
             raise FamilyError(f"coefficients must be ({NQ1}, {NCOEF}, {NCOEF}), got {self.coefficients.shape}")
@@ -115,6 +116,7 @@ class Family:
         self.gaits = list(gaits)
         self.urdf_sha256 = urdf_sha256
         self.settings = settings
+        self.description_sha256 = description_sha256
         self.fit_errors, self.fit_velocity_errors = self._fit_errors()
 
     # -- evaluation (runs every control tick) -------------------------------------------

@@ -132,6 +132,7 @@ def build_family(biped: Biped, preferred: Gait, others: list[Gait],
     conditions = np.stack([q_start, dq_start, q_mid, q_end, dq_end])  # (5 cond, 5 k, 5 joints)
     a = np.linalg.solve(_p2_conditions(T), conditions.reshape(5, -1)).reshape(NCOEF, NCOEF, NQ1)
     coefficients = a.transpose(2, 1, 0)  # (joint i, p1-power k, p2-power j)
-    return Family(coefficients, p1_star, T, (lo, hi), gaits, biped.urdf_hash(), settings_record(biped, config))
+    return Family(coefficients, p1_star, T, (lo, hi), gaits, biped.urdf_hash(), settings_record(biped, config),
+                  biped.description_hash())
 
 

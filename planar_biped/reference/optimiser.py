@@ -1,12 +1,13 @@
 """The NLP of one optimal step (section 4.2, first two bullets), solved with CasADi/IPOPT.
 
-Each of the five massive joints q1 follows a 4th-degree polynomial of time over [0, T].
-The optimiser minimises the paper's energy criterion int_0^T sum u_i^2 dt subject to the
-single-support dynamics (7)-(8), the contact and torque inequalities (9)-(10) with the CoP
-kept ``GaitConfig.cop_margin`` inside the foot, and periodicity through the impact law (6),
-plus the constraints without which the optimum degenerates (``docs/modelling.md``: trunk
-within +-30 deg, swing-foot clearance, downward touchdown, physical impact, no knee
-hyperextension).
+Each of the five joints q1 follows a 4th-degree polynomial of time over [0, T].
+The optimiser minimises the paper's energy criterion int_0^T sum u_i^2 dt (every torque of
+(7), the swing ankle's too when the feet have mass) subject to the single-support dynamics
+(7)-(8), the contact and torque inequalities (9)-(10) with the CoP kept
+``GaitConfig.cop_margin`` inside the foot, the URDF's position limits of the six leg joints
+(q1 and the slaved swing ankle), and periodicity through the impact law (6), plus the
+constraints without which the optimum degenerates (``docs/modelling.md``: trunk within
++-30 deg, swing-foot clearance, downward touchdown, physical impact).
 
 The dynamics are CasADi expressions generated from the Pinocchio model's own tree
 (``model.casadi_twin``); IPOPT solves the NLP with the exact Hessian. The path constraints
@@ -30,10 +31,10 @@ import numpy as np
 
 from ..config import DEFAULT, GaitConfig
 from ..errors import OptimisationError, ParameterError
-from ..model.biped import Biped
+from ..model.biped import LIMITED_JOINTS, Biped
 from ..model.casadi_twin import StanceFunctions
-from ..model.coordinates import NQ1, Q1_NAMES, STANCE_SIGN
-from ..model.impact import RELABEL_POSITION, RELABEL_VELOCITY
+from ..model.coordinates import NQ1, Q1_NAMES, STANCE_SIGN, SWING_ANKLE_ROW
+from ..model.impact import RELABEL_POSITION, RELABEL_VELOCITY, STANCE_ANKLE
 from .gait import NCOEF, Gait, basis
 
 #: Enforced path rows keep this many check tolerances of slack (see ``_solver``).
@@ -48,10 +49,8 @@ _MAX_EXCHANGES = 8
 _MAX_ITER = 300
 #: Range of the free duration of the preferred gait [s].
 DURATION_BOUNDS = (0.15, 1.5)
-#: Names of the inequality rows at one point of the step, in the order of ``_path_fn``.
-PATH_CONSTRAINTS = tuple([f"torque_max_{n}" for n in Q1_NAMES] + [f"torque_min_{n}" for n in Q1_NAMES]
-                         + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
-                            "trunk_forward", "trunk_backward", "knee_stance", "knee_swing", "clearance"])
+#: A URDF position limit beyond this magnitude [rad] means "unlimited" (continuous joints).
+UNLIMITED = 1e6
 #: A start is (initial duration T [s], coefficients in powers of s (5x5) [rad]).
 Start = tuple[float, np.ndarray]
 
@@ -73,6 +72,17 @@ class GaitOptimiser:
         self.stance = biped.stance["left"]  # the legs are identical: one side serves both
         self.fun = StanceFunctions(self.stance, STANCE_SIGN, biped.foot.ankle_height)
         self.G, self.g = biped.constraint_rows(config.cop_margin)
+        torques = list(Q1_NAMES) + ["swing_ankle"] * (biped.nj - NQ1)
+        # The URDF's finite position limits of the six joints (q1 and the slaved swing ankle).
+        self.limits = [(k, side, float(value)) for k, name in enumerate(LIMITED_JOINTS)
+                       for side, value in (("min", biped.position_limits[k, 0]), ("max", biped.position_limits[k, 1]))
+                       if abs(value) < UNLIMITED]
+        #: Names of the inequality rows at one point of the step, in the order of ``_path_fn``.
+        self.path_names = tuple([f"torque_max_{n}" for n in torques] + [f"torque_min_{n}" for n in torques]
+                                + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
+                                   "trunk_forward", "trunk_backward"]
+                                + [f"position_{side}_{LIMITED_JOINTS[k]}" for k, side, _ in self.limits]
+                                + ["clearance"])
         nodes, weights = np.polynomial.legendre.leggauss(config.n_nodes)
         self.quad_nodes = 0.5 * (nodes + 1.0)
         self.quad_weights = 0.5 * weights
@@ -96,11 +106,12 @@ class GaitOptimiser:
         pos, _ = self.fun.swing_sole(q, dq)
         cfg = self.config
         pitch = -(q[0] + q[1] + q[2])
-        knee_min = self.biped.knee_min
+        joints = ca.vertcat(q, ca.DM(SWING_ANKLE_ROW).T @ q)  # the six of ``LIMITED_JOINTS``
+        limits = [value - joints[k] if side == "min" else joints[k] - value for k, side, value in self.limits]
         rows = ca.vertcat(
             ca.DM(self.G) @ ca.vertcat(u, lam) - ca.DM(self.g),  # (9)-(10), CoP with margin
             pitch - cfg.trunk_limit, -pitch - cfg.trunk_limit,
-            knee_min - q[1], knee_min - q[4],
+            *limits,
             # Clearance profile clearance * 4 s (1 - s): zero at both ends, where the
             # touchdown/lift-off conditions take over.
             cfg.clearance * 4.0 * s * (1.0 - s) - pos[1],
@@ -111,6 +122,8 @@ class GaitOptimiser:
         """Names of the touchdown and impact inequalities, in the order of ``_terminal_function``."""
         names = ["touchdown_descent", "liftoff", "impulse_normal", "impact_friction_forward",
                  "impact_friction_backward"]
+        if self.fun.massive_feet:
+            names += ["impulse_cop_heel", "impulse_cop_toe"]
         if self.config.touchdown_speed_cap is not None:
             names += ["touchdown_speed_forward", "touchdown_speed_backward"]
         return names
@@ -118,7 +131,8 @@ class GaitOptimiser:
     def _terminal_function(self, kind: str) -> ca.Function:
         """(x, L) -> touchdown and impact inequalities (<= 0), equalities (= 0), and a record.
 
-        x = [vec(C), T, v+ (without the foot pitch), Lambda]; C in powers of s.
+        x = [vec(C), T, v+ (without the foot pitch), Lambda (and mu with massive feet)]; C in
+        powers of s.
         """
         cfg = self.config
         C = ca.SX.sym("C", NQ1, NCOEF)
@@ -128,33 +142,46 @@ class GaitOptimiser:
         vplus = ca.SX.zeros(self.stance.floating.nv)
         for j, i in enumerate(keep):
             vplus[i] = vk[j]
-        Lam = ca.SX.sym("Lambda", 2)
+        Lam = ca.SX.sym("Lambda", self.fun.n_impulse)
+        mu_a = ca.SX.sym("mu", 1 if self.fun.massive_feet else 0)
         par = ca.SX.sym("L")
         L = cfg.speed * T if kind == "preferred" else par
-        x = ca.vertcat(ca.vec(C), T, vk, Lam)
+        x = ca.vertcat(ca.vec(C), T, vk, Lam, mu_a)
         q_end, dq_end = C @ ca.DM(basis(1.0, 0)[0]), C @ ca.DM(basis(1.0, 1)[0]) / T
         q_start, dq_start = C @ ca.DM(basis(0.0, 0)[0]), C @ ca.DM(basis(0.0, 1)[0]) / T
         pos_end, vel_end = self.fun.swing_sole(q_end, dq_end)
         M, J_land, J_lift = self.fun.impact_terms(q_end)
         nb = self.fun.nb
-        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(STANCE_SIGN) * dq_end)  # stance foot was still
+        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(self.fun.S) @ dq_end)  # stance foot was still
         lift = J_lift @ vplus
         mu = self.biped.contact.mu
         ineq = [vel_end[1],  # the swing foot lands moving down
                 -lift[1],  # the old stance foot lifts off
                 -Lam[1],  # the impulse pushes
                 Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]]  # and lies in the friction cone
+        if self.fun.massive_feet:
+            # The impulse's centre of pressure on the landing sole, -(m + h Lx) / Lz, inside the margin.
+            foot, margin = self.biped.foot, cfg.cop_margin
+            moment = Lam[2] + foot.ankle_height * Lam[0]
+            ineq += [moment + (foot.heel_x + margin) * Lam[1], -moment - (foot.toe_x - margin) * Lam[1]]
         if cfg.touchdown_speed_cap is not None:
             ineq += [vel_end[0] - cfg.touchdown_speed_cap, -vel_end[0] - cfg.touchdown_speed_cap]
+        if self.fun.massive_feet:
+            # (6) with massive feet: every row, the lifting ankle's impulse mu on its own coordinate.
+            servo = ca.SX.zeros(self.stance.floating.nv)
+            servo[STANCE_ANKLE] = mu_a
+            law = M @ (vplus - v_minus) - J_land.T @ Lam - servo
+        else:
+            law = (M @ (vplus - v_minus) - J_land.T @ Lam)[keep]
         eq = ca.vertcat(
             pos_end[1], pos_end[0] - L,  # the swing sole lands at height 0, one step ahead
             q_start - ca.DM(RELABEL_POSITION) @ q_end,  # periodic positions
-            (M @ (vplus - v_minus) - J_land.T @ Lam)[keep],  # impact law (6)
+            law,  # impact law (6)
             J_land @ vplus,  # the landing foot stops
             # periodic velocities: the post-impact state, relabelled, starts the step
             dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:]),
         )
-        record = ca.vertcat(vel_end, Lam, lift)
+        record = ca.vertcat(vel_end, Lam[:2], lift)
         return ca.Function(f"terminal_{kind}", [x, par], [ca.vertcat(*ineq), eq, record])
 
     def _solver(self, kind: str, n_extra: int, warm: bool):
@@ -168,7 +195,7 @@ class GaitOptimiser:
             return self._solvers[key]
         cfg = self.config
         terminal = self._terminal_function(kind)
-        nx = NQ1 * NCOEF + 1 + len(self.fun.impact_keep) + 2
+        nx = NQ1 * NCOEF + 1 + len(self.fun.impact_keep) + self.fun.n_impulse + int(self.fun.massive_feet)
         x = ca.SX.sym("x", nx)
         p = ca.SX.sym("p", 1 + n_extra)  # [L, s of the exchange points]
         C = ca.reshape(x[: NQ1 * NCOEF], NQ1, NCOEF)
@@ -203,7 +230,7 @@ class GaitOptimiser:
         # Back the path rows off by the check tolerance: a peak found next to an enforced
         # point then has that much room, and the exchange rounds terminate.
         ubg[: path.numel()] = -_BACKOFF * cfg.tol
-        entry = (solver, lbg, ubg, terminal, path.numel() - n_extra * len(PATH_CONSTRAINTS))
+        entry = (solver, lbg, ubg, terminal, path.numel() - n_extra * len(self.path_names))
         self._solvers[key] = entry
         return entry
 
@@ -213,11 +240,12 @@ class GaitOptimiser:
         return C, float(x[NQ1 * NCOEF])
 
     def _pack(self, C: np.ndarray, T: float) -> np.ndarray:
-        """Initial x: coefficients and duration, the impact's v+ and Lambda from Pinocchio."""
+        """Initial x: coefficients and duration, the impact's v+, Lambda (and mu) from Pinocchio."""
         q_end = C @ basis(1.0, 0)[0]
         dq_end = C @ basis(1.0, 1)[0] / T
-        vplus, Lam, _ = self.fun.impact(q_end, dq_end)
-        return np.concatenate([C.T.ravel(), [T], vplus[self.fun.impact_keep], Lam])
+        vplus, Lam, _, mu = self.fun.impact(q_end, dq_end)
+        tail = [mu] if self.fun.massive_feet else []
+        return np.concatenate([C.T.ravel(), [T], vplus[self.fun.impact_keep], Lam, tail])
 
     def path_rows(self, C: np.ndarray, T: float, points: np.ndarray) -> np.ndarray:
         """Inequality rows h(s) <= 0 at each s, shape (len(points), n_rows)."""
@@ -323,7 +351,7 @@ class GaitOptimiser:
         Returns:
             (x, multipliers for the next round, the terminal function, IPOPT's status, cost).
         """
-        nrow = len(PATH_CONSTRAINTS)
+        nrow = len(self.path_names)
         # Pad the exchange points to a multiple of _SLOTS (building a solver costs more than
         # solving it, so few sizes are built) with the node of most slack, whose duplicate
         # rows cannot make the constraints degenerate.
@@ -367,7 +395,7 @@ class GaitOptimiser:
         all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
         names = self._terminal_names()
-        active = [n for n, v in zip(PATH_CONSTRAINTS, slack, strict=True) if v > -ACTIVE_SLACK]
+        active = [n for n, v in zip(self.path_names, slack, strict=True) if v > -ACTIVE_SLACK]
         active += [n for n, v in zip(names, ineq, strict=True) if v > -ACTIVE_SLACK]
         violation = float(max(slack.max(), ineq.max()))
         if violation > self.config.tol:

@@ -1,8 +1,10 @@
 """Saving and loading a reference family (.npz), checked against the robot and the settings.
 
-A family file records the URDF's SHA-256 and every gait and contact setting it was made
-with; loading it for another robot or other settings is an error that says what differs
-and how to regenerate it.
+A family file records the URDF's SHA-256, that of the robot description's model-shaping
+entries (``Biped.description_hash``: which joints and frames make the planar biped), and
+every gait and contact setting it was made with; loading it for another robot or other
+settings is an error that says what differs and how to regenerate it. A file written
+before the description hash existed is checked by its URDF hash alone.
 """
 
 from __future__ import annotations
@@ -17,14 +19,13 @@ import numpy as np
 from ..config import DEFAULT, ContactConfig, GaitConfig
 from ..errors import FamilyError
 from ..model.biped import Biped
-from ..robots import BIPED7_FAMILY
 from .family import Family
 from .fitting import settings_record
 from .gait import Gait
 
 #: Version of the file layout; files of another version are refused.
 FORMAT_VERSION = 1
-_REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py`."
+_REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py` (with `--robot` for another robot)."
 
 
 def save_family(family: Family, path: str | Path) -> Path:
@@ -40,6 +41,7 @@ def save_family(family: Family, path: str | Path) -> Path:
         path,
         format_version=np.array(FORMAT_VERSION),
         urdf_sha256=np.array(family.urdf_sha256),
+        description_sha256=np.array(family.description_sha256),
         settings=np.array(json.dumps(family.settings, sort_keys=True)),
         coefficients=family.coefficients,
         p1_star=np.array(family.p1_star), T_star=np.array(family.T_star),
@@ -68,16 +70,22 @@ def _with_defaults(saved: dict) -> dict:
     return {group: {**defaults.get(group, {}), **values} for group, values in saved.items()}
 
 
-def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
+def load_family(path: str | Path | None = None, biped: Biped | None = None,
                 config: GaitConfig = DEFAULT.gait) -> Family:
     """Load a family saved by ``Family.save`` and check it was made for this robot and settings.
 
+    Args:
+        path: the family file (default: the robot's own, ``RobotSpec.family_path``).
+        biped: the robot (default: biped7).
+        config: the gait settings the family must have been made with (the robot's, see
+            ``Biped.configure``).
+
     Raises:
         FamilyError: the file is missing or corrupt, of another format version, made for
-            another URDF (by SHA-256) or with other gait/contact settings.
+            another URDF or description (by SHA-256) or with other gait/contact settings.
     """
-    path = Path(path)
     biped = biped if biped is not None else Biped()
+    path = Path(path) if path is not None else biped.spec.family_path
     if not path.is_file():
         raise FamilyError(f"family file {path} not found. {_REGENERATE}")
     try:
@@ -94,6 +102,11 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
         if urdf != biped.urdf_hash():
             raise FamilyError(f"family file {path} was made for another robot: URDF sha256 {urdf[:12]}... "
                               f"but {biped.urdf_path} has {biped.urdf_hash()[:12]}.... {_REGENERATE}")
+        described = str(data["description_sha256"]) if "description_sha256" in data else None
+        if described is not None and described != biped.description_hash():
+            raise FamilyError(f"family file {path} was made for another description of this URDF (other joints, "
+                              f"trunk or feet: sha256 {described[:12]}... vs {biped.description_hash()[:12]}...). "
+                              f"{_REGENERATE}")
         saved = _with_defaults(json.loads(str(data["settings"])))
         wanted = settings_record(biped, config)
         if saved != wanted:
@@ -112,7 +125,7 @@ def load_family(path: str | Path = BIPED7_FAMILY, biped: Biped | None = None,
                       impulse=_pair(data["gait_impulse"][i]))
                  for i in range(len(info))]
         family = Family(data["coefficients"], float(data["p1_star"]), float(data["T_star"]),
-                        tuple(data["p1_domain"]), gaits, urdf, saved)
+                        tuple(data["p1_domain"]), gaits, urdf, saved, described or biped.description_hash())
     except FamilyError:
         raise
     except (KeyError, ValueError, IndexError, TypeError) as exc:

@@ -213,7 +213,8 @@ class _LogBuilder:
 
     def __init__(self) -> None:
         self.infos: list[Any] = []
-        self.rows: dict[str, list] = {k: [] for k in ("t", "side", "x_sole", "q1", "dq1", "u", "wrench", "push")}
+        self.rows: dict[str, list] = {k: [] for k in ("t", "side", "x_sole", "q1", "dq1", "u", "wrench", "push",
+                                                      "swing_ankle_torque")}
         self.events: list[Event] = []
 
     def add(self, t: float, state: State, u: np.ndarray, step: PlantStep, info: Any) -> None:
@@ -226,6 +227,7 @@ class _LogBuilder:
         r["u"].append(u)
         r["wrench"].append(step.wrench)
         r["push"].append(step.push)
+        r["swing_ankle_torque"].append(step.swing_ankle_torque)
         if info is not None:
             self.infos.append(info)
 
@@ -235,7 +237,9 @@ class _LogBuilder:
         u, wrench = a["u"].reshape(-1, NQ1).astype(float), a["wrench"].reshape(-1, 3)
         with np.errstate(divide="ignore", invalid="ignore"):
             cop = np.where(wrench[:, 1] > 0, -wrench[:, 2] / wrench[:, 1], np.nan)
-        violation = np.any(np.hstack([u, wrench]) @ G.T > g, axis=1) if len(t) else np.zeros(0, dtype=bool)
+        swing_ankle = a["swing_ankle_torque"].astype(float)
+        torques = u if G.shape[1] - 3 == NQ1 else np.column_stack([u, np.nan_to_num(swing_ankle)])
+        violation = np.any(np.hstack([torques, wrench]) @ G.T > g, axis=1) if len(t) else np.zeros(0, dtype=bool)
         # One 'violation' event where each stretch of violating ticks starts.
         starts = np.flatnonzero(violation & ~np.concatenate([[False], violation[:-1]]))
         events = self.events + [Event(float(t[i]), "violation", {"u": u[i].copy(), "wrench": wrench[i].copy()})
@@ -246,7 +250,7 @@ class _LogBuilder:
         return SimLog(t=t, side=a["side"].astype(str), x_sole=a["x_sole"].astype(float),
                       q1=a["q1"].reshape(-1, NQ1), dq1=a["dq1"].reshape(-1, NQ1), u=u,
                       wrench=wrench, cop=cop, push=a["push"].reshape(-1, 2), violation=violation,
-                      events=events, controller=controller, final=final)
+                      events=events, controller=controller, final=final, swing_ankle_torque=swing_ankle)
 
 
 class Simulator:

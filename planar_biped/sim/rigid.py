@@ -14,6 +14,12 @@ with a real contact model, can be compared against).
 
 The integrator works in the stance model's own coordinates q' = STANCE_SIGN * q1 so that
 a stage costs one ``pin.aba`` call.
+
+The swing foot is held flat by an ideal holonomic constraint (its ankle angle is
+``coordinates.swing_ankle_angle(q1)``). A massless foot needs no torque for it; a massive
+one gets from its ankle, like from a perfectly stiff position servo, exactly the torque the
+constraint needs (``StanceModel.accelerations``), which the plant reports in
+``PlantStep.swing_ankle_torque``. The torques the plant is given are the five of q1.
 """
 
 from __future__ import annotations
@@ -132,16 +138,16 @@ class RigidPlant:
         if u.shape != (NQ1,) or not np.isfinite(u.sum()):
             raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
         t, stance, q, v = self.t, self.stance, self.q, self.v
-        tau = STANCE_SIGN * u
+        tau = STANCE_SIGN * u if stance.nj == NQ1 else np.append(STANCE_SIGN * u, 0.0)
         first: list = []
         q_new, v_new = self._rk4(stance, q, v, tau, t, t_end, first)
         push = push_at(self.pushes, t) if self.pushes else None
-        wrench = self._wrench(stance, q, v, first[0], push)
+        wrench, ankle = self._wrench(stance, q, v, first[0], push)
         push_vector = np.zeros(2) if push is None else push
         height, hip, knee = stance.heights(STANCE_SIGN * q_new)
         if height < 0.0 and self.peak >= self.config.touchdown_rise:
             touchdown, events = self._touchdown(stance, q, v, tau, t, t_end)
-            return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events)
+            return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events, ankle)
         self.q, self.v, self.t = q_new, v_new, t_end
         self.peak = max(self.peak, height)
         events = ()
@@ -149,19 +155,22 @@ class RigidPlant:
             fall = self._fall_check(t_end, height, hip, knee)
             if fall is not None:
                 events, self.fallen = (fall,), True
-        return PlantStep(t_end, self.state(), wrench, push_vector, None, events)
+        return PlantStep(t_end, self.state(), wrench, push_vector, None, events, ankle)
 
     def _wrench(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, a: np.ndarray,
-                push: np.ndarray | None) -> np.ndarray:
-        """The contact wrench the held torques produce at the start of the interval (push included), (8)."""
-        stance.q[3:] = q
-        stance.v[3:] = v
-        stance.a[3:] = a
+                push: np.ndarray | None) -> tuple[np.ndarray, float]:
+        """The contact wrench (8) and the swing ankle's torque [N m] at the start of the interval (push included).
+
+        The swing ankle's torque is 0 for a massless foot.
+        """
+        stance.q[3:] = stance.joints(q)
+        stance.v[3:] = stance.joints(v)
+        stance.a[3:] = stance.joints(a)
         full = pin.rnea(stance.floating, stance.data, stance.q, stance.v, stance.a)
         stance.a[3:] = 0.0
         if push is not None:
             full = full - stance.push_jacobian_floating(push)
-        return full[:3].copy()
+        return full[:3].copy(), (float(full[-1]) if stance.nj > NQ1 else 0.0)
 
     def _touchdown(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t0: float,
                    t1: float) -> tuple[Touchdown, tuple[Event, ...]]:
@@ -171,7 +180,7 @@ class RigidPlant:
         landed = other_side(self.side)
         touchdown = Touchdown(t_c, landed, result.step, (float(result.impulse[0]), float(result.impulse[1])),
                               result.energy_loss)
-        problems = result.violations(self.biped.contact.mu)
+        problems = result.violations(self.biped.contact.mu, self.biped.foot)
         # A physical check, reported like a violation of (11), not a fall: e.g. an impulse on
         # the friction cone's edge leaves it under a tiny tracking error.
         events = (Event(t_c, "impact_invalid", {"why": problems}),) if problems else ()
@@ -195,9 +204,11 @@ class RigidPlant:
     def _accel(stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                push: np.ndarray | None) -> np.ndarray:
         if push is not None:
-            stance.q[3:] = q
+            stance.q[3:] = stance.joints(q)
             tau = tau + stance.trunk_com_jacobian()[:, 3:].T @ push
-        return pin.aba(stance.fixed, stance.fixed_data, q, v, tau)
+        if stance.nj == NQ1:
+            return pin.aba(stance.fixed, stance.fixed_data, q, v, tau)
+        return stance.accelerations(q, v, tau)[0]
 
     def _rk4(self, stance, q, v, tau, t0, t1, first=None):
         """Integrate from t0 to t1 under constant tau, split at push boundaries.

@@ -133,6 +133,8 @@ class PlantStep:
         push: the external force (fx, fz) [N] acting at the start of the interval.
         touchdown: the touchdown that ended the interval early, if any.
         events: falls, scuffs, invalid impacts detected during the interval.
+        swing_ankle_torque: the torque [N m] the plant's swing ankle produced at the start of
+            the interval to keep its foot flat (0 for a massless foot; NaN: not reported).
     """
 
     t: float
@@ -141,6 +143,7 @@ class PlantStep:
     push: np.ndarray
     touchdown: Touchdown | None = None
     events: tuple[Event, ...] = ()
+    swing_ankle_torque: float = float("nan")
 
 
 @dataclass
@@ -160,6 +163,8 @@ class SimLog:
         events: touchdowns, falls, scuffs, violations, in time order.
         controller: per-tick values the controller reports through ``info()``, by field name.
         final: the state at the end of the run.
+        swing_ankle_torque: the swing ankle's torque the plant reported at t [N m] (NaN where
+            it did not; ``PlantStep.swing_ankle_torque``).
     """
 
     t: np.ndarray
@@ -175,6 +180,13 @@ class SimLog:
     events: list[Event]
     controller: dict[str, np.ndarray]
     final: State
+    swing_ankle_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def torques(self, n: int) -> np.ndarray:
+        """The simulated torques per tick (rows, n): u, then the swing ankle's when n = 6 (NaN read as 0)."""
+        if n == self.u.shape[1]:
+            return self.u
+        return np.column_stack([self.u, np.nan_to_num(self.swing_ankle_torque)])
 
     def touchdowns(self) -> list[Event]:
         """The touchdown events, in order."""

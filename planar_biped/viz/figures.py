@@ -36,11 +36,12 @@ def stick_points(biped: Biped, q1: np.ndarray, x_sole: float = 0.0, side: str = 
     pin.framesForwardKinematics(model, data, q)
     swing = other_side(side)
     out = {}
+    spec = biped.spec
     for role, s in (("stance", side), ("swing", swing)):
         for part in ("hip", "knee", "ankle"):
-            out[f"{role}_{part}"] = data.oMi[model.getJointId(f"{s}_{part}")].translation[[0, 2]].copy()
+            out[f"{role}_{part}"] = data.oMi[model.getJointId(spec.joint(s, part))].translation[[0, 2]].copy()
         for part in ("heel", "toe"):
-            out[f"{role}_{part}"] = data.oMf[model.getFrameId(f"{s}_{part}")].translation[[0, 2]].copy()
+            out[f"{role}_{part}"] = data.oMf[model.getFrameId(spec.foot_frame(s, part))].translation[[0, 2]].copy()
     com = q[:2] + np.array([[np.cos(q[2]), np.sin(q[2])], [-np.sin(q[2]), np.cos(q[2])]]) @ \
         model.inertias[1].lever[[0, 2]]
     out["trunk_com"] = com

@@ -1,7 +1,8 @@
 """The biped and its overlays in a meshcat viewer, and the whole playback as one animation.
 
 The robot is drawn by ``pinocchio.visualize.MeshcatVisualizer`` from the URDF's visual
-geometry, on the trunk-rooted full model. Around it: the ground (a flat box), the
+geometry (its meshes too, e.g. G1's from example-robot-data), on the trunk-rooted full model,
+reduced like it (``Biped.visual_model``). Around it: the ground (a flat box), the
 footprints of the stance feet (each appears when its foot lands), the support foot's
 heel-toe segment with end markers, the centre of pressure (a small sphere) and the push
 (an arrow pointing at the trunk's centre of mass while it acts). Nothing here calls
@@ -42,6 +43,8 @@ OVERLAY_Y = -0.14
 #: world frame of everything drawn) is shifted by -(trunk x, 0, CAMERA_HEIGHT) instead.
 CAMERA_HEIGHT = 0.6
 CAMERA_DISTANCE = 1.7
+#: Width of a footprint under a foot drawn by a mesh [m].
+FOOTPRINT_WIDTH = 0.08
 #: Colours (0xRRGGBB), chosen away from the links' blue/orange/green hues.
 GROUND_COLOUR = 0xB8B8B8
 FOOTPRINT_COLOUR = 0x505050
@@ -79,7 +82,7 @@ class BipedScene:
         self.vis = vis
         self.follow = follow
         self.camera_distance = float(camera_distance)
-        self.geom_model = pin.buildGeomFromUrdf(biped.full, str(biped.urdf_path), pin.GeometryType.VISUAL)
+        self.geom_model = biped.visual_model()
         self.robot = MeshcatVisualizer(biped.full, None, self.geom_model)
         self.robot.initViewer(viewer=vis, open=False, loadModel=False)
         self.robot.loadViewerModel(rootNodeName=ROBOT_NODE)
@@ -90,11 +93,18 @@ class BipedScene:
                 for g in self.geom_model.geometryObjects}
 
     def _foot_track(self, side: str) -> tuple[float, float]:
-        """(y [m], width [m]) of ``side``'s foot as drawn: its visual box's lateral offset and size."""
+        """(y [m], width [m]) of ``side``'s foot as drawn: its visual box's lateral offset and size.
+
+        A foot drawn by a mesh gets a footprint of ``FOOTPRINT_WIDTH`` under its ankle.
+        """
+        full = self.biped.full
+        ankle = full.getJointId(self.biped.spec.joint(side, "ankle"))
         for g in self.geom_model.geometryObjects:
-            if g.name.startswith(f"{side}_foot") and hasattr(g.geometry, "halfSide"):
+            if g.parentJoint == ankle and hasattr(g.geometry, "halfSide"):
                 return float(g.placement.translation[1]), 2.0 * float(g.geometry.halfSide[1])
-        return 0.0, 0.12
+        data = full.createData()
+        pin.forwardKinematics(full, data, pin.neutral(full))
+        return float(data.oMi[ankle].translation[1]), FOOTPRINT_WIDTH
 
     # -- static objects -----------------------------------------------------------
     def _add_static(self, pb: Playback, arrow_length: float) -> None:
