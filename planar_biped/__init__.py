@@ -1,4 +1,4 @@
-"""planar_biped: online adaptation of reference trajectories for a 7-link planar biped.
+"""planar_biped: online adaptation of reference trajectories for planar bipeds.
 
 Reproduces Wieber & Chevallereau, "Online adaptation of reference trajectories for the
 control of walking systems", on a Pinocchio model built from the robot's URDF, with
@@ -38,7 +38,7 @@ _EXPORTS = {
     # the robot
     "Biped": "model", "StanceModel": "model", "ReducedDynamics": "model", "State": "model",
     "ImpactResult": "model", "impact": "model", "Q1_NAMES": "model", "BIPED7_URDF": "robots",
-    "BIPED7_FAMILY": "robots",
+    "BIPED7_FAMILY": "robots", "RobotSpec": "model", "load_spec": "model", "BUILTIN_ROBOTS": "robots",
     # the reference
     "Family": "reference", "ReferenceFamily": "reference", "Gait": "reference", "load_family": "reference",
     "save_family": "reference", "build_family": "reference.fitting", "optimize_family": "reference.optimize",
@@ -63,6 +63,7 @@ __all__ = [
     "AdaptiveController",
     "BIPED7_FAMILY",
     "BIPED7_URDF",
+    "BUILTIN_ROBOTS",
     "Biped",
     "Config",
     "ConstantTorque",
@@ -95,6 +96,7 @@ __all__ = [
     "ReferenceFamily",
     "RigidPlant",
     "RobotModelError",
+    "RobotSpec",
     "STRATEGIES",
     "SimConfig",
     "SimLog",
@@ -110,6 +112,7 @@ __all__ = [
     "impact",
     "load_family",
     "load_setup",
+    "load_spec",
     "optimize_family",
     "optimize_fixed",
     "optimize_preferred",
@@ -160,12 +163,12 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
         run_closed_loop,
         steady_walk,
     )
-    from .model import Q1_NAMES, Biped, ImpactResult, ReducedDynamics, StanceModel, State, impact
+    from .model import Q1_NAMES, Biped, ImpactResult, ReducedDynamics, RobotSpec, StanceModel, State, impact, load_spec
     from .reference import Family, Gait, ReferenceFamily, load_family, save_family
     from .reference.fitting import build_family
     from .reference.optimiser import GaitOptimiser
     from .reference.optimize import optimize_family, optimize_fixed, optimize_preferred
-    from .robots import BIPED7_FAMILY, BIPED7_URDF
+    from .robots import BIPED7_FAMILY, BIPED7_URDF, BUILTIN_ROBOTS
     from .sim import (
         ConstantTorque,
         Controller,

@@ -67,8 +67,9 @@ def time_model(biped, family, repeat: int = 30, number: int = 2000) -> tuple[lis
     return _micro(tick_path, repeat, number), _micro(api, repeat, number)
 
 
-def record_push_qps(biped, family, force: float = 600.0) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """The QPs (17) solved during a real push run under 'both'."""
+def record_push_qps(biped, family, force: float = 600.0,
+                    config: Config = DEFAULT) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """The QPs (17) solved during a real push run under 'both' (with the robot's ``config``)."""
     recorded: list = []
 
     def recording_controller(biped, family, strategy: str, config: Config) -> AdaptiveController:
@@ -76,7 +77,7 @@ def record_push_qps(biped, family, force: float = 600.0) -> list[tuple[np.ndarra
         ctrl.qp_recorder = recorded
         return ctrl
 
-    push_run(force, "both", config=DEFAULT, biped=biped, family=family, keep_log=False,
+    push_run(force, "both", config=config, biped=biped, family=family, keep_log=False,
              controller_factory=recording_controller)
     return recorded
 
@@ -155,9 +156,10 @@ def compare_qp_solvers(qps) -> dict[str, dict]:
     return rows
 
 
-def time_controller_tick(biped, family, repeat: int = 30, number: int = 1000) -> list[float]:
+def time_controller_tick(biped, family, repeat: int = 30, number: int = 1000,
+                         config: Config = DEFAULT) -> list[float]:
     """Microseconds per ``AdaptiveController.torque`` ('both'): family, model, QP, torques."""
-    ctrl = AdaptiveController(biped, family, "both")
+    ctrl = AdaptiveController(biped, family, "both", config.control, config.sim.dt)
     state = initial_state(family)
     # Ticks at the same instant replay the same work without advancing p.
     return _micro(lambda: ctrl.torque(0.0, state), repeat, number)

@@ -19,13 +19,22 @@ import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Callable  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any, NoReturn  # noqa: E402
+from typing import TYPE_CHECKING, Any, NoReturn  # noqa: E402
 
 from .errors import PlanarBipedError  # noqa: E402
+from .robots import BUILTIN_ROBOTS  # noqa: E402
+
+if TYPE_CHECKING:
+    from .config import Config
+    from .model.biped import Biped
+    from .reference.family import Family
 
 #: The adaptation strategies, as the scripts accept them (``control.STRATEGIES``).
 STRATEGIES = ("none", "p1", "p2", "both")
+#: The robots shipped with the package, as ``--robot`` accepts them.
+ROBOTS = BUILTIN_ROBOTS
 
 
 class Parser(argparse.ArgumentParser):
@@ -107,6 +116,76 @@ def optional_output_dir(text: str) -> Path | None:
 def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") -> None:
     """``--json PATH``: write ``what`` as JSON (the path checked before any work)."""
     parser.add_argument("--json", type=output_file, metavar="PATH", default=None, help=f"write {what} as JSON")
+
+
+def robot_reference(text: str) -> str:
+    """An argparse ``type`` for ``--robot``: a built-in robot's name, or an existing description (.toml) or URDF."""
+    if text in ROBOTS:
+        return text
+    path = Path(text).expanduser()
+    if path.suffix not in (".toml", ".urdf"):
+        raise argparse.ArgumentTypeError(f"unknown robot {text!r}: choose {', '.join(ROBOTS)}, or give a "
+                                         "description PATH.toml (or a URDF with the project's names)")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"robot description {path} not found")
+    return str(path)
+
+
+def add_robot_option(parser: argparse.ArgumentParser) -> None:
+    """``--robot {biped7,g1} | PATH.toml``: which robot to work on (checked at parse time)."""
+    parser.add_argument("--robot", type=robot_reference, default="biped7",
+                        metavar="{" + ",".join(ROBOTS) + "}|PATH.toml",
+                        help="the robot: a built-in one, or a description file (see planar_biped/robots/g1.toml); "
+                             "its settings follow from its leg length, its family file lies beside it")
+
+
+@dataclass(frozen=True)
+class RobotSetup:
+    """What a script works on: the robot, its settings and where its reference family is.
+
+    Attributes:
+        robot: the ``--robot`` reference as given (a name or a path; picklable for workers).
+        biped: the robot, built with ``config.contact``.
+        config: ``Config``'s defaults scaled to the robot (``Biped.configure``), then any adjustment.
+        family_path: its family file (``RobotSpec.family_path`` unless the script was given one).
+    """
+
+    robot: str
+    biped: Biped
+    config: Config
+    family_path: Path
+
+    def family(self) -> Family:
+        """The robot's reference family, checked against its URDF, description and settings."""
+        from .reference.storage import load_family
+
+        return load_family(self.family_path, self.biped, self.config.gait)
+
+
+def robot_setup(args: argparse.Namespace, adjust: Callable[[Config], Config] | None = None,
+                family: Path | str | None = None) -> RobotSetup:
+    """The robot of ``args.robot`` (``add_robot_option``), its settings and its family file.
+
+    Args:
+        args: the parsed command line.
+        adjust: applied to the robot's settings after its defaults (e.g. a user's overrides).
+        family: the family file, if the script was given one (default: the robot's own).
+
+    Raises:
+        RobotModelError: the description or URDF cannot be loaded.
+    """
+    from .config import DEFAULT
+    from .model.biped import Biped
+
+    robot = getattr(args, "robot", "biped7")
+    biped = Biped(robot)
+    config = biped.configure(DEFAULT)
+    if adjust is not None:
+        config = adjust(config)
+    if config.contact != biped.contact:
+        biped = Biped(robot, config.contact)
+    path = Path(family) if family else biped.spec.family_path
+    return RobotSetup(robot, biped, config, path)
 
 
 def write_json(path: Path | None, payload: dict[str, Any]) -> None:

@@ -44,6 +44,11 @@ class GaitConfig:
         touchdown_speed_cap: Optional cap on the landing foot's horizontal speed [m/s].
         cost_per_metre: Use int(sum u^2) / L instead of int(sum u^2) (an option, off).
         tol: IPOPT tolerance and the dense-check tolerance on violations [-].
+        overrun: The path constraints (9)-(10), the trunk and the joint limits also hold this
+            long past the step's end [s], on the polynomials extended. The controller
+            evaluates the reference at mid-interval, up to half a control period past the
+            touchdown it does not know about yet; a gait whose wrench ends on a bound (G1's
+            friction) needs this. 0: only on [0, T] (biped7's family).
     """
 
     speed: float = 1.0
@@ -56,6 +61,7 @@ class GaitConfig:
     touchdown_speed_cap: float | None = None
     cost_per_metre: bool = False
     tol: float = 1e-8
+    overrun: float = 0.0
 
 
 @dataclass(frozen=True)

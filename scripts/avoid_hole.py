@@ -8,7 +8,7 @@ comparison, the alternative it argues against (p1 itself switched instantaneousl
 from __future__ import annotations
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
-from planar_biped.experiments import HoleResult, hole_run, load_setup  # noqa: E402
+from planar_biped.experiments import HoleResult, hole_run  # noqa: E402
 
 
 def _summary(result: HoleResult) -> dict:
@@ -20,6 +20,7 @@ def _summary(result: HoleResult) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="avoid_hole.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     parser.add_argument("--delta", type=float, default=0.10,
                         help="step-length change [m]; p1* + delta must stay in the family's domain")
     parser.add_argument("--steps", type=cli.number("int", 4), default=8, help="steps to simulate, >= 4")
@@ -27,8 +28,10 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_json_option(parser)
     parser.add_argument("--figure", type=cli.output_file, metavar="PATH", help="write the paper's figure 8 (PNG)")
     args = parser.parse_args(argv)
-    smooth = hole_run(args.delta, "reference", args.steps, args.strategy)
-    instant = hole_run(args.delta, "instant", args.steps, args.strategy)
+    setup = cli.robot_setup(args)
+    run = {"config": setup.config, "biped": setup.biped, "family": setup.family()}
+    smooth = hole_run(args.delta, "reference", args.steps, args.strategy, **run)
+    instant = hole_run(args.delta, "instant", args.steps, args.strategy, **run)
     for r in (smooth, instant):
         err = r.tracking_error_rad
         print(f"{r.mode:>9}: p1 {r.p1_final:.4f} m (target {r.p1_target:.4f}), converged in "
@@ -38,10 +41,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.figure:
         from planar_biped.viz.figures import figure_hole
 
-        biped, family = load_setup()
-        figure_hole(biped, family, smooth, args.figure, instant=instant)
+        figure_hole(run["biped"], run["family"], smooth, args.figure, instant=instant, config=setup.config)
         print(f"wrote {args.figure}")
-    cli.write_json(args.json, _summary(smooth) | {"instant_switch": _summary(instant)})
+    cli.write_json(args.json, {"robot": setup.biped.name} | _summary(smooth) | {"instant_switch": _summary(instant)})
     return 0
 
 

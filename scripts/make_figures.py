@@ -17,8 +17,8 @@ import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
-from planar_biped.experiments import hole_run, load_setup, push_run  # noqa: E402
-from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
+from planar_biped.config import DEFAULT  # noqa: E402
+from planar_biped.experiments import hole_run, push_run  # noqa: E402
 from planar_biped.viz import figures as plots  # noqa: E402
 
 #: Forces tried for figure 7, in order [N]: the paper's 600 N, then down in 50 N steps.
@@ -46,7 +46,7 @@ def _push_numbers(result, family) -> dict:
             "events": [(e.kind, float(e.t)) for e in log.events if e.kind != "touchdown"], "touchdowns": steps}
 
 
-def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_push600.png"):
+def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_push600.png", config=DEFAULT):
     """Figure 7 for the first force in ``forces`` [N] that strategy 'both' recovers.
 
     Returns:
@@ -55,7 +55,7 @@ def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_
     """
     tried, first = [], None
     for force in forces:
-        result = push_run(force, "both", biped=biped, family=family)
+        result = push_run(force, "both", config=config, biped=biped, family=family)
         first = first or result
         tried.append({"force_N": force, "recovered": result.recovered, "reason": result.reason})
         if result.recovered:
@@ -69,22 +69,23 @@ def push_figure(out: Path, biped, family, forces=PUSH_FORCES, name: str = "fig7_
                  + ("recovered" if result.recovered else f"NOT recovered ({result.reason})")
                  + f"\n(largest force recovered of {', '.join(f'{f:.0f}' for f in forces)} N; "
                  f"{forces[0]:.0f} N is not: {tried[0]['reason']})")
-    fig = plots.figure_push(biped, family, result, out / name, title=title)
+    fig = plots.figure_push(biped, family, result, out / name, config=config, title=title)
     summary = _push_numbers(result, family)
     summary.update(requested_force_N=forces[0], tried=tried, file=str(out / name))
     return fig, summary
 
 
-def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10, name: str = "fig8_hole.png"):
+def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10, name: str = "fig8_hole.png",
+                config=DEFAULT):
     """Figure 8: the reference of (16) moved by ``delta`` [m], beside the instantaneous switch.
 
     Returns:
         (matplotlib.figure.Figure, dict): the figure, written to ``out / name``, and a summary
         of both runs.
     """
-    smooth = hole_run(delta, "reference", n_steps, biped=biped, family=family)
-    instant = hole_run(delta, "instant", n_steps, biped=biped, family=family)
-    fig = plots.figure_hole(biped, family, smooth, out / name, instant=instant)
+    smooth = hole_run(delta, "reference", n_steps, config=config, biped=biped, family=family)
+    instant = hole_run(delta, "instant", n_steps, config=config, biped=biped, family=family)
+    fig = plots.figure_hole(biped, family, smooth, out / name, instant=instant, config=config)
 
     def summary(r) -> dict:
         return {"mode": r.mode, "p1_target_m": r.p1_target, "p1_final_m": r.p1_final,
@@ -99,23 +100,26 @@ def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10,
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="make_figures.py", description=__doc__,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=cli.output_dir, default=Path("figures"),
-                        help="output directory (default: %(default)s)")
-    parser.add_argument("--family", type=Path, default=BIPED7_FAMILY, help="reference family (default: the package's)")
+    cli.add_robot_option(parser)
+    parser.add_argument("--out", type=cli.output_dir, default=None,
+                        help="output directory (default: figures/, or figures/NAME for another robot than biped7)")
+    parser.add_argument("--family", type=Path, default=None, help="reference family (default: the robot's)")
     cli.add_json_option(parser, "a machine-readable summary")
     args = parser.parse_args(argv)
     start = time.perf_counter()
     report: dict = {}
-    biped, family = load_setup(family_path=str(args.family))
+    setup = cli.robot_setup(args, family=args.family)
+    biped, family, config = setup.biped, setup.family(), setup.config
+    out = args.out or cli.output_dir("figures" if biped.name == "biped7" else f"figures/{biped.name}")
     with tqdm(total=3, desc="figures", unit="fig") as bar:
         bar.set_postfix_str("4-6: gaits and family")
-        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out)]
+        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, out)]
         bar.update()
         bar.set_postfix_str("7: push")
-        _, report["push"] = push_figure(args.out, biped, family)
+        _, report["push"] = push_figure(out, biped, family, config=config)
         bar.update()
         bar.set_postfix_str("8: hole")
-        _, report["hole"] = hole_figure(args.out, biped, family)
+        _, report["hole"] = hole_figure(out, biped, family, config=config)
         bar.update()
     report["seconds"] = time.perf_counter() - start
     push = report["push"]

@@ -18,26 +18,27 @@ import sys  # noqa: E402
 import time  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
-from planar_biped.model import Biped  # noqa: E402
 from planar_biped.sim import SimLog  # noqa: E402
 from planar_biped.viz import BipedScene, LocalServer, collapse_log, resample, write_html  # noqa: E402
 
 RUNS = ("walk", "push", "hole", "collapse")
 
 
-def _make_log(args: argparse.Namespace, biped: Biped) -> SimLog:
+def _make_log(args: argparse.Namespace, setup: cli.RobotSetup) -> SimLog:
+    biped = setup.biped
     if args.run == "collapse":
         return collapse_log(biped)
     from planar_biped import experiments
 
+    run = {"config": setup.config, "biped": biped, "family": setup.family()}
     if args.run == "walk":
-        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy)
+        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy, **run)
     elif args.run == "push":
-        result = experiments.push_run(args.force, strategy=args.strategy)
+        result = experiments.push_run(args.force, strategy=args.strategy, **run)
         verdict = "recovered" if result.recovered else f"not recovered: {result.reason}"
         print(f"{args.force:g} N push ({result.impulse:.2f} N s), strategy {args.strategy}: {verdict}")
     else:
-        result = experiments.hole_run(delta=args.delta, strategy=args.strategy)
+        result = experiments.hole_run(delta=args.delta, strategy=args.strategy, **run)
     if result.log is None:
         sys.exit("play.py: the experiment returned no log")
     return result.log
@@ -45,6 +46,7 @@ def _make_log(args: argparse.Namespace, biped: Biped) -> SimLog:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="play.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     parser.add_argument("--run", choices=RUNS, default="walk", metavar="{" + ",".join(RUNS) + "}",
                         help="which run: steady walking, the push protocol (3rd step, 25 ms, at the "
                              "trunk's COM), the hole (step lengthened from the 3rd step on), or a zero-torque "
@@ -71,15 +73,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not (args.html or args.open or args.json):
         parser.error("nothing to do: give --html PATH, --open and/or --json PATH")
-    biped = Biped()
-    log = _make_log(args, biped)
+    setup = cli.robot_setup(args)
+    biped = setup.biped
+    log = _make_log(args, setup)
     pb = None
     if args.html:
         pb = write_html(biped, log, args.html, fps=args.fps, speed=args.speed)
         print(f"wrote {args.html}: {pb.n_frames} frames, {pb.t[-1] - pb.t[0]:.2f} s simulated")
     fell = log.fell()
     cli.write_json(args.json, {
-        "run": args.run, "strategy": args.strategy, "simulated_seconds": float(log.t[-1]),
+        "robot": biped.name, "run": args.run, "strategy": args.strategy, "simulated_seconds": float(log.t[-1]),
         "touchdowns": [{"t": e.t, "step_m": float(e.info["step"])} for e in log.touchdowns()],
         "events": sorted({e.kind for e in log.events}),
         "fell": None if fell is None else f"{fell.kind} at t={fell.t:.3f} s",

@@ -15,11 +15,11 @@ from tqdm import tqdm  # noqa: E402
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
 from planar_biped.config import DEFAULT  # noqa: E402
 from planar_biped.experiments import PAPER_MAX_PUSH, push_sweep  # noqa: E402
-from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="push_sweep.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     parser.add_argument("--strategies", type=cli.strategy_list, default=list(cli.STRATEGIES),
                         help="comma-separated subset of " + ",".join(cli.STRATEGIES))
     parser.add_argument("--direction", choices=("forward", "backward"), default="forward")
@@ -28,9 +28,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=cli.number("float", 0.0, inclusive=False), default=DEFAULT.push.duration,
                         help="push duration [s], > 0")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="parallel worker processes")
-    parser.add_argument("--family", default=str(BIPED7_FAMILY), help="reference family file")
+    parser.add_argument("--family", default=None, help="reference family file (default: the robot's)")
     cli.add_json_option(parser)
     args = parser.parse_args(argv)
+    setup = cli.robot_setup(args, family=args.family)
+    setup.family()  # a missing or mismatched family fails here, in one line, before any worker starts
     start = time.perf_counter()
     bar = tqdm(desc="push trials", unit="trial")
 
@@ -38,7 +40,8 @@ def main(argv: list[str] | None = None) -> int:
         bar.update(n - bar.n)
 
     kwargs = dict(strategies=args.strategies, direction=args.direction, phase=args.phase, duration=args.duration,
-                  workers=args.workers, family_path=args.family, progress=progress)
+                  workers=args.workers, config=setup.config, robot=setup.robot, family_path=str(setup.family_path),
+                  progress=progress)
     try:
         if args.workers > 1:
             with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -48,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         bar.close()
     wall = time.perf_counter() - start
-    print(f"\n{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}{'physical':>10}  "
+    print(f"\n{setup.biped.name} ({setup.biped.mass:.1f} kg)")
+    print(f"{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}{'physical':>10}  "
           "first failure")
     for s, r in results.items():
         note = f" (recovers again at {', '.join(f'{f:g}' for f in r.non_monotone)} N)" if r.non_monotone else ""
@@ -58,11 +62,13 @@ def main(argv: list[str] | None = None) -> int:
           "(> 0: the real contact would have slipped or tipped during the push) [N or N m]")
     print(f"wall time {wall:.1f} s with {args.workers} worker(s)")
     cli.write_json(args.json, {
-        "direction": args.direction, "phase": args.phase, "duration_s": args.duration, "workers": args.workers,
+        "robot": setup.biped.name, "direction": args.direction, "phase": args.phase, "duration_s": args.duration,
+        "workers": args.workers,
         "wall_seconds": wall,
         "strategies": {s: {"max_push_N": r.max_push_N, "impulse_Ns": r.impulse_Ns, "paper_N": PAPER_MAX_PUSH[s],
                            "first_failure_N": r.first_failure_N, "failure_reason": r.failure_reason,
                            "non_monotone_N": r.non_monotone, "physical_violation_at_max": r.physical_violation,
+                           "joint_limit_excursion_at_max_rad": r.joint_limit_excursion,
                            "trials": [t._asdict() for t in r.trials]} for s, r in results.items()},
         # Flat keys too, for quick access: max_push_N[strategy], impulse_Ns[strategy].
         "max_push_N": {s: r.max_push_N for s, r in results.items()},

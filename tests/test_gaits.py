@@ -13,7 +13,7 @@ import pytest
 
 from planar_biped.config import DEFAULT
 from planar_biped.errors import OptimisationError, ParameterError, RobotModelError
-from planar_biped.model import STANCE_SIGN, relabel_positions
+from planar_biped.model import STANCE_SIGN, Biped, relabel_positions
 from planar_biped.model.casadi_twin import PlanarTree, StanceFunctions
 from planar_biped.model.impact import impact
 from planar_biped.reference import load_family
@@ -27,8 +27,17 @@ def family(biped):
     return load_family(biped=biped)
 
 
+@pytest.fixture(scope="module", params=["biped7", "g1"])
+def robot(request):
+    """Each shipped robot: (biped, its settings, its committed family); G1 has massive feet."""
+    biped = Biped(request.param)
+    config = biped.configure(DEFAULT)
+    return biped, config, load_family(biped=biped, config=config.gait)
+
+
 @pytest.fixture(scope="module")
-def functions(biped):
+def functions(robot):
+    biped = robot[0]
     return StanceFunctions(biped.stance["left"], STANCE_SIGN, biped.foot.ankle_height)
 
 
@@ -37,8 +46,8 @@ def _states(rng, n=6):
         yield rng.uniform(-0.8, 0.8, 5), rng.uniform(-3.0, 3.0, 5), rng.uniform(-20.0, 20.0, 5)
 
 
-def test_planar_rnea_equals_pinocchio_rnea(biped, rng):
-    model = biped.stance["left"].floating
+def test_planar_rnea_equals_pinocchio_rnea(robot, rng):
+    model = robot[0].stance["left"].floating
     data = model.createData()
     tree = PlanarTree(model)
     q, v, a = (ca.SX.sym(n, model.nv) for n in "qva")
@@ -49,8 +58,8 @@ def test_planar_rnea_equals_pinocchio_rnea(biped, rng):
                                    rtol=0, atol=1e-9)
 
 
-def test_casadi_torques_and_wrench_equal_stance_model(biped, functions, rng):
-    stance = biped.stance["left"]
+def test_casadi_torques_and_wrench_equal_stance_model(robot, functions, rng):
+    stance = robot[0].stance["left"]
     for q1, dq1, ddq1 in _states(rng):
         u, lam = stance.inverse_dynamics(q1, dq1, ddq1)
         uc, lamc = functions.inverse_dynamics(q1, dq1, ddq1)
@@ -62,20 +71,24 @@ def test_casadi_torques_and_wrench_equal_stance_model(biped, functions, rng):
         np.testing.assert_allclose(np.array(velc).ravel(), vel, rtol=0, atol=1e-12)
 
 
-def test_casadi_impact_equals_impact_law(biped, functions, rng):
-    stance = biped.stance["left"]
+def test_casadi_impact_equals_impact_law(robot, functions, rng):
+    stance = robot[0].stance["left"]
     for q1, dq1, _ in _states(rng):
         ref = impact(stance, q1, dq1)
-        _, impulse, lift, _ = functions.impact(q1, dq1)
+        _, impulse, lift, mu = functions.impact(q1, dq1)
         np.testing.assert_allclose(functions.impact_velocity(q1, dq1), ref.dq1, rtol=0, atol=1e-9)
-        np.testing.assert_allclose(impulse, ref.impulse, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(impulse[:2], ref.impulse, rtol=0, atol=1e-9)
         np.testing.assert_allclose(lift, ref.liftoff_velocity, rtol=0, atol=1e-9)
+        assert mu == pytest.approx(ref.ankle_impulse, abs=1e-9)
+        if stance.massive_feet:
+            assert impulse[2] == pytest.approx(ref.impulse_moment, abs=1e-9)
 
 
-def test_mass_matrix_is_pinocchio_crba(biped, functions, rng):
-    stance = biped.stance["left"]
+def test_mass_matrix_is_pinocchio_crba(robot, functions, rng):
+    stance = robot[0].stance["left"]
     for q1, _, _ in _states(rng, 3):
-        M = pin.crba(stance.floating, stance.floating.createData(), np.concatenate([np.zeros(3), STANCE_SIGN * q1]))
+        stance.set_state(q1)
+        M = pin.crba(stance.floating, stance.floating.createData(), stance.q)
         M = np.triu(M) + np.triu(M, 1).T
         np.testing.assert_allclose(np.array(functions.impact_terms(q1)[0]), M, rtol=0, atol=1e-9)
 
@@ -93,19 +106,24 @@ def test_non_planar_model_is_refused():
         PlanarTree(tilted)
 
 
-def _dense_times(gait):
-    cfg = DEFAULT.gait
-    return np.linspace(0.0, gait.duration, cfg.check_factor * cfg.n_nodes * 10 + 1)  # 10x the optimiser's check
+def _dense_times(gait, cfg):
+    """10x the optimiser's check grid, over the step and its overrun (``GaitConfig.overrun``)."""
+    n = cfg.check_factor * cfg.n_nodes * 10
+    end = gait.duration + cfg.overrun
+    return np.linspace(0.0, end, int(np.ceil(n * end / gait.duration)) + 1)
 
 
 @pytest.mark.parametrize("index", range(9))
-def test_every_constraint_holds_densely(biped, family, index):
+def test_every_constraint_holds_densely(robot, index):
+    """(9)-(10) on every torque (the swing ankle's too), the URDF's position limits of all six joints, the rest."""
+    biped, config, family = robot
     gait = family.gaits[index]
-    cfg = DEFAULT.gait
+    cfg = config.gait
     stance = biped.stance["left"]
-    t = _dense_times(gait)
+    t = _dense_times(gait, cfg)
     s = t / gait.duration
     u, lam = gait.inverse_dynamics(biped, t)
+    assert u.shape[1] == biped.nj
     G, g = biped.constraint_rows(cfg.cop_margin)
     rows = np.hstack([u, lam]) @ G.T - g
     assert rows.max() <= TOL, f"(9)-(10) violated by {rows.max():.3g} at t = {t[rows.max(axis=1).argmax()]:.4f} s"
@@ -118,23 +136,26 @@ def test_every_constraint_holds_densely(biped, family, index):
     q = gait.q(t)
     pitch = np.array([stance.trunk_pitch(x) for x in q])
     assert np.abs(pitch).max() <= cfg.trunk_limit + TOL
+    joints = biped.joint_positions(q)  # q1 and the slaved swing ankle
+    assert np.all(joints >= biped.position_limits[:, 0] - TOL) and np.all(joints <= biped.position_limits[:, 1] + TOL)
     assert q[:, [1, 4]].min() >= biped.knee_min - TOL
     heights = np.array([stance.swing_foot(x, np.zeros(5))[0][1] for x in q])
-    inner = (s > 0) & (s < 1)
+    inner = (s > 0) & (s < 1)  # past the end the landing foot would be below the ground
     assert np.all(heights[inner] >= cfg.clearance * 4 * s[inner] * (1 - s[inner]) - TOL)
     # Touchdown: on the ground, one step ahead, moving down.
     pos, vel = stance.swing_foot(*gait.end_state())
     assert abs(pos[1]) < TOL and abs(pos[0] - gait.step_length) < TOL
     assert vel[1] < 0.0
-    # The impact is physical: pushes, inside the cone, the old stance foot lifts off.
+    # The impact is physical: pushes, inside the cone, (for massive feet) centred on the foot, lifts off.
     hit = impact(stance, *gait.end_state())
-    assert hit.violations(biped.contact.mu) == []
+    assert hit.violations(biped.contact.mu, biped.foot) == []
     assert abs(hit.step - gait.step_length) < TOL
     assert gait.max_violation <= TOL
 
 
 @pytest.mark.parametrize("index", range(9))
-def test_periodic_through_the_impact_law(biped, family, index):
+def test_periodic_through_the_impact_law(robot, index):
+    biped, _, family = robot
     gait = family.gaits[index]
     q_end, dq_end = gait.end_state()
     q0, dq0 = gait.start_state()

@@ -19,12 +19,24 @@ def run(script: str, *args: str) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
-@pytest.mark.parametrize("script", ["optimize_gaits.py", "push_sweep.py", "avoid_hole.py", "play.py",
-                                    "make_figures.py", "bench.py"])
+ALL_SCRIPTS = ["optimize_gaits.py", "push_sweep.py", "avoid_hole.py", "play.py", "make_figures.py", "bench.py",
+               "viewer_png.py"]
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
 def test_every_script_has_help(script):
     out = run(script, "--help")
     assert out.returncode == 0, out.stderr
-    assert "--json" in out.stdout
+    assert "--json" in out.stdout and "--robot" in out.stdout
+
+
+@pytest.mark.parametrize("script", ALL_SCRIPTS)
+def test_every_script_names_an_unknown_robot_in_one_line(script, tmp_path):
+    for robot, message in (("talos", "unknown robot 'talos'"), (str(tmp_path / "none.toml"), "not found")):
+        out = run(script, "--robot", robot)
+        assert out.returncode == 2, (out.stdout, out.stderr)
+        assert message in out.stderr and "Traceback" not in out.stderr
+        assert len(out.stderr.strip().splitlines()) == 1
 
 
 @pytest.mark.parametrize("script, args, message", [
@@ -32,6 +44,7 @@ def test_every_script_has_help(script):
     ("push_sweep.py", ["--duration", "-1"], "duration"),
     ("avoid_hole.py", ["--delta", "0.5"], "outside the family's domain"),
     ("play.py", ["--run", "push", "--force", "-5", "--json", "x.json"], "--force"),
+    ("avoid_hole.py", ["--robot", "g1", "--delta", "0.3"], "outside the family's domain"),
 ])
 def test_bad_input_is_one_clear_line(script, args, message):
     out = run(script, *args)

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import tomllib
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from importlib.metadata import PackageNotFoundError, distribution
 from pathlib import Path
 from typing import Any
@@ -48,7 +48,7 @@ import pinocchio as pin
 
 from ..config import DEFAULT, Config
 from ..errors import RobotModelError
-from ..robots import resource
+from ..robots import BUILTIN_ROBOTS, resource
 from .coordinates import SIDES
 
 #: Roles of each leg's joints, from the trunk down.
@@ -56,7 +56,7 @@ JOINT_ROLES = ("hip", "knee", "ankle")
 #: Points of each foot.
 FOOT_POINTS = ("sole", "heel", "toe")
 #: The robots shipped with the package, by name (their descriptions are package data).
-BUILTIN = ("biped7", "g1")
+BUILTIN = BUILTIN_ROBOTS
 #: Two legs, two feet or two rotations agree when they differ by less than this
 #: [m, kg, kg m^2, rad, N m, relative for efforts]: mirrored URDFs agree only to rounding.
 SYMMETRY_TOL = 1e-9
@@ -112,6 +112,8 @@ class RobotSpec:
         feet: each side's foot points, in the same order.
         package_dirs: directories that ``package://`` mesh paths are relative to.
         source: the description file, if it came from one.
+        settings: (group, name, value) of ``Config`` settings the description fixes for its
+            robot (its ``[settings.GROUP]`` tables), applied after the leg-length scaling.
     """
 
     name: str
@@ -121,6 +123,7 @@ class RobotSpec:
     feet: tuple[FootSpec, FootSpec]
     package_dirs: tuple[Path, ...] = ()
     source: Path | None = None
+    settings: tuple[tuple[str, str, Any], ...] = ()
 
     # -- names -------------------------------------------------------------------------
     def joint(self, side: str, role: str) -> str:
@@ -181,6 +184,7 @@ class RobotSpec:
             name, trunk, urdf_ref = str(data["name"]), str(data["trunk"]), str(data["urdf"])
             legs = tuple(LegNames(**{r: str(data["legs"][s][r]) for r in JOINT_ROLES}) for s in SIDES)
             feet = tuple(_foot_spec(data["feet"][s], f"feet.{s}") for s in SIDES)
+            settings = _settings(data.get("settings", {}))
         except KeyError as exc:
             raise RobotModelError(f"robot description {path} lacks {exc.args[0]!r}: it needs name, urdf, trunk, "
                                   "[legs.left] and [legs.right] (hip, knee, ankle), [feet.left] and [feet.right] "
@@ -188,7 +192,7 @@ class RobotSpec:
         except TypeError as exc:
             raise RobotModelError(f"robot description {path}: {exc}") from None
         urdf, package_dirs = _resolve_urdf(urdf_ref, path)
-        return cls(name, urdf, trunk, legs, feet, package_dirs, path)  # type: ignore[arg-type]
+        return cls(name, urdf, trunk, legs, feet, package_dirs, path, settings)  # type: ignore[arg-type]
 
     # -- settings ----------------------------------------------------------------------
     def configure(self, base: Config = DEFAULT, leg_length: float | None = None) -> Config:
@@ -198,7 +202,7 @@ class RobotSpec:
         leg (hip to sole) is ``base.reference_leg_length``. With r the ratio of this robot's
         leg to that one: the speed scales as sqrt(r) (equal Froude number v^2 / (g l)), the
         step lengths, the domain and the hip's fall height as r. The reference robot's own
-        leg gives r = 1 and ``base`` unchanged.
+        leg gives r = 1 and ``base`` unchanged. The description's own ``settings`` come last.
 
         Args:
             base: the settings to scale (``Config``'s defaults unless given).
@@ -211,7 +215,36 @@ class RobotSpec:
         lo, hi = base.control.p1_domain
         control = replace(base.control, p1_domain=(lo * r, hi * r))
         sim = replace(base.sim, hip_min_height=base.sim.hip_min_height * r)
-        return replace(base, gait=gait, control=control, sim=sim)
+        config = replace(base, gait=gait, control=control, sim=sim)
+        groups: dict[str, dict[str, Any]] = {}
+        for group, key, value in self.settings:
+            groups.setdefault(group, {})[key] = value
+        return replace(config, **{g: replace(getattr(config, g), **values) for g, values in groups.items()})
+
+
+def _settings(table: Any) -> tuple[tuple[str, str, Any], ...]:
+    """A description's ``[settings.GROUP]`` tables as (group, name, value), checked against ``Config``."""
+    if not isinstance(table, dict):
+        raise TypeError("settings must be a table of [settings.GROUP] tables")
+    out = []
+    for group, values in table.items():
+        if group not in {f.name for f in fields(Config)} or not isinstance(values, dict):
+            raise TypeError(f"settings.{group} is not a group of Config (contact, gait, control, sim, push)")
+        defaults = getattr(DEFAULT, group)
+        for key, value in values.items():
+            if key not in {f.name for f in fields(defaults)}:
+                raise TypeError(f"settings.{group}.{key} is not a setting of {type(defaults).__name__}")
+            default = getattr(defaults, key)
+            if isinstance(default, tuple):
+                value = tuple(float(v) for v in value)
+            elif isinstance(default, bool) or isinstance(value, bool):
+                value = bool(value)
+            elif isinstance(default, (int, float)) and not isinstance(value, (int, float)):
+                raise TypeError(f"settings.{group}.{key} must be a number, got {value!r}")
+            elif isinstance(default, float):
+                value = float(value)
+            out.append((group, key, value))
+    return tuple(out)
 
 
 def _foot_spec(table: Any, where: str) -> FootSpec:
@@ -432,10 +465,10 @@ def _check_legs_identical(model: pin.Model, spec: RobotSpec) -> None:
                                   "N m): the family assumes identical legs")
 
 
-def _collision_points(spec: RobotSpec, links: set[str]) -> dict[str, list[tuple[np.ndarray, str, float]]]:
-    """Per link: (origin xyz, 'sphere' or 'box' half-sizes..., size) of its collision elements, from the URDF."""
+def _collision_points(spec: RobotSpec, links: set[str]) -> dict[str, list[tuple[Any, str, dict[str, str]]]]:
+    """Per link of ``links``: (placement in the link, geometry tag, its attributes) of each collision element."""
     root = ET.parse(spec.urdf).getroot()
-    out: dict[str, list] = {}
+    out: dict[str, list[tuple[Any, str, dict[str, str]]]] = {}
     for link in root.iter("link"):
         name = link.get("name", "")
         if name not in links:

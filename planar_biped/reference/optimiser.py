@@ -11,10 +11,11 @@ constraints without which the optimum degenerates (``docs/modelling.md``: trunk 
 
 The dynamics are CasADi expressions generated from the Pinocchio model's own tree
 (``model.casadi_twin``); IPOPT solves the NLP with the exact Hessian. The path constraints
-are enforced at Gauss-Legendre nodes (plus both ends of the step), then checked on a grid
-``check_factor`` times denser; violated check points join the enforced set and the NLP is
-solved again (an exchange method for this semi-infinite problem), so the returned gait
-satisfies every constraint on the dense grid.
+are enforced at Gauss-Legendre nodes (plus both ends of the step, and past its end over
+``GaitConfig.overrun``), then checked on a grid ``check_factor`` times denser; violated
+check points join the enforced set and the NLP is solved again (an exchange method for
+this semi-infinite problem), so the returned gait satisfies every constraint on the dense
+grid.
 
 Time is normalised inside the NLP, s = t / T in [0, 1], which keeps the coefficients of the
 polynomials of order one whatever the duration; ``Gait`` stores them in powers of t [s].
@@ -51,6 +52,8 @@ _MAX_ITER = 300
 DURATION_BOUNDS = (0.15, 1.5)
 #: A URDF position limit beyond this magnitude [rad] means "unlimited" (continuous joints).
 UNLIMITED = 1e6
+#: Where the path constraints are enforced past the step's end, as fractions of ``GaitConfig.overrun``.
+OVERRUN_POINTS = (0.5, 1.0)
 #: A start is (initial duration T [s], coefficients in powers of s (5x5) [rad]).
 Start = tuple[float, np.ndarray]
 
@@ -89,6 +92,8 @@ class GaitOptimiser:
         # Both ends of the step join the enforced set: the dense grid contains them.
         self.base_points = np.concatenate([[0.0], self.quad_nodes, [1.0]])
         self.check_points = np.linspace(0.0, 1.0, config.check_factor * config.n_nodes + 1)
+        if not (np.isfinite(config.overrun) and config.overrun >= 0.0):
+            raise ParameterError(f"overrun must be a non-negative number of seconds, got {config.overrun}")
         self._path_fn = self._build_path_function()
         self._solvers: dict = {}
 
@@ -113,8 +118,9 @@ class GaitOptimiser:
             pitch - cfg.trunk_limit, -pitch - cfg.trunk_limit,
             *limits,
             # Clearance profile clearance * 4 s (1 - s): zero at both ends, where the
-            # touchdown/lift-off conditions take over.
-            cfg.clearance * 4.0 * s * (1.0 - s) - pos[1],
+            # touchdown/lift-off conditions take over; void past the end (the overrun),
+            # where the landing foot would be below the ground.
+            ca.if_else(s < 1.0, cfg.clearance * 4.0 * s * (1.0 - s) - pos[1], -1.0),
         )
         return ca.Function("path", [C, T, s], [rows, u])
 
@@ -179,7 +185,7 @@ class GaitOptimiser:
             law,  # impact law (6)
             J_land @ vplus,  # the landing foot stops
             # periodic velocities: the post-impact state, relabelled, starts the step
-            dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:]),
+            dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:nb + NQ1]),
         )
         record = ca.vertcat(vel_end, Lam[:2], lift)
         return ca.Function(f"terminal_{kind}", [x, par], [ca.vertcat(*ineq), eq, record])
@@ -208,6 +214,11 @@ class GaitOptimiser:
             cost = cost / (cfg.speed * T if kind == "preferred" else p[0])
         # The clearance row (the last) is void at both ends, where the feet touch the ground.
         path_blocks = [ca.vec(rows[:-1, [0, nbase - 1]]), ca.vec(rows[:, 1:-1])]
+        if cfg.overrun > 0.0:
+            # Past the step's end (no clearance there): s = 1 + k overrun / T, as T varies.
+            over = 1.0 + ca.DM(OVERRUN_POINTS).T * cfg.overrun / T
+            rows_over, _ = self._path_fn.map(len(OVERRUN_POINTS))(C, T, over)
+            path_blocks.append(ca.vec(rows_over[:-1, :]))
         if n_extra:
             extra, _ = self._path_fn.map(n_extra)(C, T, p[1:].T)
             path_blocks.append(ca.vec(extra))
@@ -330,12 +341,12 @@ class GaitOptimiser:
             x0, multipliers, terminal, status, cost = self._exchange_round(
                 kind, step_length, x0, lbx, ubx, extras, multipliers, exchange)
             C, T = self._unpack(x0)
-            rows = self.path_rows(C, T, self.check_points)
+            rows = self.path_rows(C, T, self._check_grid(T))
             peaks, peak_values = self._refined_peaks(C, T, rows)
             worst = float(np.concatenate([rows.max(axis=1), peak_values]).max())
             if worst <= self.config.tol:
                 break
-            bad = self._new_exchange_points(peaks, peak_values, extras)
+            bad = self._new_exchange_points(peaks, peak_values, extras, T)
             if not bad:
                 raise OptimisationError(f"the dense check finds a violation of {worst:.3g} at an enforced "
                                         f"point ({kind}, L = {step_length} m): IPOPT's tolerance is too loose")
@@ -378,12 +389,27 @@ class GaitOptimiser:
         return (np.array(sol["x"]).ravel(), (lam_g, np.array(sol["lam_x"]).ravel()), terminal, status,
                 float(sol["f"]))
 
-    def _new_exchange_points(self, peaks: list[float], peak_values: np.ndarray, extras: list[float]) -> list[float]:
+    def _s_max(self, T: float) -> float:
+        """The last normalised time at which the path constraints hold: 1 + overrun / T."""
+        return 1.0 + self.config.overrun / T
+
+    def _check_grid(self, T: float) -> np.ndarray:
+        """The dense check grid over [0, 1], continued at the same spacing over the overrun."""
+        grid = self.check_points
+        if self.config.overrun <= 0.0:
+            return grid
+        h = grid[1] - grid[0]
+        s_max = self._s_max(T)
+        past = np.minimum(1.0 + h * np.arange(1, int(np.ceil((s_max - 1.0) / h)) + 1), s_max)
+        return np.concatenate([grid, past])
+
+    def _new_exchange_points(self, peaks: list[float], peak_values: np.ndarray, extras: list[float],
+                             T: float) -> list[float]:
         """The violated peaks, each with a small cluster around it, not enforced yet."""
         # The peak still drifts as the solution changes, and the cluster keeps it pinned.
         known = set(extras) | set(self.base_points)
         h = self.check_points[1] - self.check_points[0]
-        return sorted({float(np.clip(s + d, 0.0, 1.0)) for s, v in zip(peaks, peak_values, strict=True)
+        return sorted({float(np.clip(s + d, 0.0, self._s_max(T))) for s, v in zip(peaks, peak_values, strict=True)
                        if v > self.config.tol for d in (0.0, -h / 8, h / 8, -h / 64, h / 64)} - known)
 
     def _gait(self, kind, step_length, x, terminal, status, cost, rows, extras, peaks, exchanges) -> Gait:
@@ -391,7 +417,8 @@ class GaitOptimiser:
         C, T = self._unpack(x)
         ineq, _, record = (np.array(v).ravel() for v in terminal(x, step_length))
         vel_end, Lam = record[:2], record[2:4]
-        enforced = np.concatenate([self.base_points, extras])
+        over = 1.0 + np.array(OVERRUN_POINTS) * self.config.overrun / T if self.config.overrun > 0.0 else []
+        enforced = np.concatenate([self.base_points, over, extras])
         all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
         names = self._terminal_names()
@@ -420,14 +447,15 @@ class GaitOptimiser:
         Returns:
             (s of each refined peak, the largest row value there).
         """
-        grid = self.check_points
+        grid = self._check_grid(T)
+        s_max = self._s_max(T)
         padded = np.pad(rows, ((1, 1), (0, 0)), constant_values=-np.inf)
         is_max = np.isfinite(rows) & (rows >= padded[:-2]) & (rows >= padded[2:])
         idx, row = np.nonzero(is_max)
         if idx.size == 0:
             return [], np.zeros(0)
         h = grid[1] - grid[0]
-        lo, hi = np.clip(grid[idx] - h, 0.0, 1.0), np.clip(grid[idx] + h, 0.0, 1.0)
+        lo, hi = np.clip(grid[idx] - h, 0.0, s_max), np.clip(grid[idx] + h, 0.0, s_max)
         frac = np.linspace(0.0, 1.0, points)
         for _ in range(zooms):
             sub = lo[:, None] + (hi - lo)[:, None] * frac  # (candidates, points)
@@ -436,7 +464,7 @@ class GaitOptimiser:
             best = np.argmax(vals, axis=1)
             centre = sub[np.arange(idx.size), best]
             half = (hi - lo) / (points - 1)
-            lo, hi = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+            lo, hi = np.clip(centre - half, 0.0, s_max), np.clip(centre + half, 0.0, s_max)
         peaks = [float(x) for x in centre]
         return peaks, self.path_rows(C, T, np.array(peaks)).max(axis=1)
 

@@ -19,13 +19,23 @@ import numpy as np
 from ..config import DEFAULT, ContactConfig, GaitConfig
 from ..errors import FamilyError
 from ..model.biped import Biped
+from ..robots import BIPED7_URDF
 from .family import Family
 from .fitting import settings_record
 from .gait import Gait
 
 #: Version of the file layout; files of another version are refused.
 FORMAT_VERSION = 1
-_REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py` (with `--robot` for another robot)."
+_REGENERATE = "Regenerate it with `python scripts/optimize_gaits.py`."
+
+
+def _regenerate(biped: Biped) -> str:
+    """How to rebuild ``biped``'s family: the script, with ``--robot`` for any robot but biped7."""
+    spec = biped.spec
+    if spec.name == "biped7":
+        return _REGENERATE
+    robot = spec.name if spec.source is None or spec.source.parent == BIPED7_URDF.parent else spec.source
+    return f"Regenerate it with `python scripts/optimize_gaits.py --robot {robot}`."
 
 
 def save_family(family: Family, path: str | Path) -> Path:
@@ -87,26 +97,26 @@ def load_family(path: str | Path | None = None, biped: Biped | None = None,
     biped = biped if biped is not None else Biped()
     path = Path(path) if path is not None else biped.spec.family_path
     if not path.is_file():
-        raise FamilyError(f"family file {path} not found. {_REGENERATE}")
+        raise FamilyError(f"family file {path} not found. {_regenerate(biped)}")
     try:
         with np.load(path, allow_pickle=False) as z:
             data = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:  # a truncated zip, a non-npz file...
-        raise FamilyError(f"family file {path} is corrupt ({type(exc).__name__}: {exc}). {_REGENERATE}") from exc
+        raise FamilyError(f"family file {path} is corrupt ({type(exc).__name__}: {exc}). {_regenerate(biped)}") from exc
     try:
         version = int(data["format_version"])
         if version != FORMAT_VERSION:
             raise FamilyError(f"family file {path} has format version {version}, this code reads "
-                              f"{FORMAT_VERSION}. {_REGENERATE}")
+                              f"{FORMAT_VERSION}. {_regenerate(biped)}")
         urdf = str(data["urdf_sha256"])
         if urdf != biped.urdf_hash():
             raise FamilyError(f"family file {path} was made for another robot: URDF sha256 {urdf[:12]}... "
-                              f"but {biped.urdf_path} has {biped.urdf_hash()[:12]}.... {_REGENERATE}")
+                              f"but {biped.urdf_path} has {biped.urdf_hash()[:12]}.... {_regenerate(biped)}")
         described = str(data["description_sha256"]) if "description_sha256" in data else None
         if described is not None and described != biped.description_hash():
             raise FamilyError(f"family file {path} was made for another description of this URDF (other joints, "
                               f"trunk or feet: sha256 {described[:12]}... vs {biped.description_hash()[:12]}...). "
-                              f"{_REGENERATE}")
+                              f"{_regenerate(biped)}")
         saved = _with_defaults(json.loads(str(data["settings"])))
         wanted = settings_record(biped, config)
         if saved != wanted:
@@ -114,7 +124,7 @@ def load_family(path: str | Path | None = None, biped: Biped | None = None,
                      for group, values in wanted.items() for key, value in values.items()
                      if saved.get(group, {}).get(key) != value]
             raise FamilyError(f"family file {path} was made with other settings ({'; '.join(diffs) or 'layout'}). "
-                              f"{_REGENERATE}")
+                              f"{_regenerate(biped)}")
         info = json.loads(str(data["gait_info"]))
         gaits = [Gait(coefficients=data["gait_coefficients"][i], duration=float(data["gait_durations"][i]),
                       step_length=float(data["gait_step_lengths"][i]), cost=float(data["gait_costs"][i]),
@@ -130,9 +140,9 @@ def load_family(path: str | Path | None = None, biped: Biped | None = None,
         raise
     except (KeyError, ValueError, IndexError, TypeError) as exc:
         raise FamilyError(f"family file {path} is corrupt or incomplete ({type(exc).__name__}: {exc}). "
-                          f"{_REGENERATE}") from exc
+                          f"{_regenerate(biped)}") from exc
     if not np.all(np.isfinite(family.coefficients)):
-        raise FamilyError(f"family file {path} holds non-finite coefficients. {_REGENERATE}")
+        raise FamilyError(f"family file {path} holds non-finite coefficients. {_regenerate(biped)}")
     return family
 
 
