@@ -360,6 +360,14 @@ def test_a_joint_that_is_not_a_pitch_joint_is_refused(tmp_path):
         Biped(dataclasses.replace(spec, legs=legs))
 
 
+@pytest.mark.parametrize("axis, message", [("0 -1 0", "the world's -y"), ("1 0 0", "not a sagittal")])
+def test_a_joint_about_another_axis_is_refused(tmp_path, axis, message):
+    path = tmp_path / "axis.urdf"
+    path.write_text(BIPED7_URDF.read_text().replace('<axis xyz="0 1 0"/>', f'<axis xyz="{axis}"/>', 1))
+    with pytest.raises(RobotModelError, match=message):
+        Biped(path)
+
+
 def test_unknown_names_and_files_are_clear_errors(tmp_path):
     spec = load_spec("g1")
     legs = (dataclasses.replace(spec.legs[0], knee="left_knee_jiont"), spec.legs[1])

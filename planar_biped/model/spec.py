@@ -423,10 +423,12 @@ def _check_structure(model: pin.Model, spec: RobotSpec) -> None:
             raise RobotModelError(f"URDF {path}: joint {name!r} rotates about {np.round(axis, 4)} in the world "
                                   "at the zero pose, not about y: it is not a sagittal (pitch) joint")
         if kind != "JointModelRY" or axis[1] < 0 or abs(R[1, 1] - 1.0) > SYMMETRY_TOL:
+            how = (f"a {kind}" if abs(R[1, 1] - 1.0) <= SYMMETRY_TOL
+                   else f"a {kind} in a frame rotated about another axis than y")
             raise RobotModelError(f"URDF {path}: joint {name!r} rotates about the world's "
-                                  f"{'-' if axis[1] < 0 else '+'}y through a {kind} in a rotated frame; the "
-                                  "planar model needs RY joints about +y in frames rotated about y only "
-                                  "(express the joint about +y in the URDF)")
+                                  f"{'-' if axis[1] < 0 else '+'}y through {how}; the planar model needs "
+                                  "revolute joints about +y (axis \"0 1 0\") in frames rotated about y only: "
+                                  "express the joint that way in the URDF")
     trunk_mass = model.inertias[1].mass
     massive = [model.inertias[jid(spec.joint(s, r))].mass for s in SIDES for r in ("hip", "knee")]
     if min(massive) <= 0.0 or trunk_mass <= 0.0:
