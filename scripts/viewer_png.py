@@ -53,20 +53,22 @@ def main(argv: list[str] | None = None) -> int:
     scale = biped.leg_length / config.reference_leg_length
     out = args.out or (DOCS / ("viewer.png" if biped.name == "biped7" else f"viewer_{biped.name}.png"))
     force = args.force or round(FORCE * biped.mass / REFERENCE_MASS)
-    distance, height = args.distance or DISTANCE * scale, args.height or HEIGHT * scale
+    distance, aim = args.distance or DISTANCE * scale, args.height or HEIGHT * scale
     result = experiments.push_run(force, strategy=args.strategy, config=config, biped=biped, family=setup.family())
     pb = resample(biped, result.log)
     shown = np.flatnonzero(np.linalg.norm(pb.push, axis=1) > 0)
     k = int(shown[int(round(args.phase * (len(shown) - 1)))])
     width, height = args.size
     with LocalServer() as server:
-        BipedScene(biped, server.visualizer, camera_distance=distance,
-                   camera_height=height).load(pb, play=False)
+        BipedScene(biped, server.visualizer, camera_distance=distance, camera_height=aim).load(pb, play=False)
         with sync_playwright() as p:
             browser = launch(p)
             page = browser.new_page(viewport={"width": width, "height": height})
             page.goto(server.web_url)
-            page.wait_for_function("() => window.viewer && viewer.animator.actions.length > 0")
+            # A robot drawn by meshes (G1's 20 MB of STL) takes seconds to parse, and the scene's
+            # later commands (the grid hidden first) land only after: wait for those too.
+            page.wait_for_function("() => window.viewer && viewer.animator.actions.length > 0 "
+                                   "&& !viewer.scene_tree.find(['Grid']).object.visible", timeout=120_000)
             page.add_style_tag(content=".dg { display: none !important; }")  # meshcat's "Open Controls" bar
             page.evaluate("t => { viewer.animator.play(); viewer.animator.pause(); viewer.animator.seek(t); }",
                           pb.frame_time(k))
