@@ -131,8 +131,10 @@ def test_regeneration_reproduces_the_committed_family(biped, family):
     for new, old in zip(fresh.gaits, family.gaits, strict=True):
         assert new.step_length == pytest.approx(old.step_length, abs=1e-7)
         assert new.cost == pytest.approx(old.cost, rel=1e-6)
+        # The 0.60 m gait's optimum is flat: since the position limits of all six joints joined the
+        # NLP (inactive for biped7), it regenerates 1.1e-4 rad away at a cost lower by 2e-8 relative.
         np.testing.assert_allclose(new.q(np.linspace(0, old.duration, 21)), old.q(np.linspace(0, old.duration, 21)),
-                                   atol=1e-5)
+                                   atol=2e-4)
     t = np.linspace(0.0, family.T_star, 21)
     for p1 in np.linspace(*family.domain[0], 5):
         np.testing.assert_allclose(fresh.positions(p1, t), family.positions(p1, t), atol=1e-4)

@@ -74,9 +74,11 @@ def trunk_com_jacobian(model, q):
 
 
 def touchdown_state(biped, rng):
-    """A pre-impact state: a stance pose drawn, its mirror image for the swing leg, then the swing hip and
-    knee corrected (least-norm Newton steps) to put the swing sole on the ground: the legs need not be
-    equally long. Falling forward, with random joint rates."""
+    """A pre-impact state: the swing sole on the ground, falling forward, with random joint rates.
+
+    A stance pose is drawn, the swing leg mirrors it, then the swing hip and knee are corrected
+    (least-norm Newton steps) to put the swing sole on the ground: the legs need not be equally long.
+    """
     stance = biped.stance["left"]
     phi_t = rng.uniform(0.15, 0.3)
     phi_s = phi_t + rng.uniform(0.05, 0.3)
@@ -398,3 +400,75 @@ def test_a_description_file_beside_its_own_urdf(tmp_path):
     mine = Biped(tmp_path / "mine.toml")
     assert mine.name == "mine" and mine.spec.family_path == tmp_path / "mine_family.npz"
     assert mine.mass == pytest.approx(40.0) and mine.nj == 5
+
+
+# -- G1 through the pipeline -----------------------------------------------------------------
+@pytest.fixture(scope="module")
+def g1_setup(g1):
+    from planar_biped.reference import load_family
+
+    config = g1.configure(DEFAULT)
+    return g1, config, load_family(biped=g1, config=config.gait)
+
+
+def test_g1_family_is_its_own(g1_setup):
+    from planar_biped.errors import FamilyError
+    from planar_biped.reference import load_family
+
+    g1, config, family = g1_setup
+    assert family.domain[0] == pytest.approx(config.control.p1_domain, abs=1e-12)
+    assert family.fit_errors[0] < 1e-9  # exact at p1*
+    assert family.gaits[0].step_length == pytest.approx(config.gait.speed * family.T_star, abs=1e-12)
+    with pytest.raises(FamilyError, match="another robot"):
+        load_family(resource("g1_family.npz"), Biped())
+    with pytest.raises(FamilyError, match="other settings"):
+        load_family(resource("g1_family.npz"), g1)  # biped7's settings, not G1's
+    with pytest.raises(FamilyError, match="another description"):
+        mirrored = Biped(dataclasses.replace(g1.spec, legs=tuple(reversed(g1.spec.legs))))  # described otherwise
+        load_family(resource("g1_family.npz"), mirrored, config.gait)
+
+
+def test_g1_walks_steadily_and_its_swing_ankle_holds_the_foot(g1_setup):
+    from planar_biped.experiments import steady_walk
+    from planar_biped.experiments.analysis import commanded, joint_limit_excursion, simulated_violation
+
+    g1, config, family = g1_setup
+    walk = steady_walk(8, "both", config=config, biped=g1, family=family)
+    log = walk.log
+    assert log.fell() is None and len(walk.touchdown_states) == 8
+    assert walk.commanded_violation < 0.0 and walk.relaxed_ticks == 0
+    assert simulated_violation(log, g1) < 0.0  # the simulated wrench and six torques comply with (11)
+    assert walk.tracking_error < 1e-4
+    # Periodic: the state after each impact repeats.
+    after = np.array([q for q, _ in walk.touchdown_states[2:]])
+    assert np.abs(np.diff(after, axis=0)).max() < 1e-5
+    # The plant's swing ankle produces the torque (13) commands for it, inside its 35 N m bound.
+    _, u = commanded(log)
+    assert u.shape[1] == 6
+    swing = ~np.isnan(log.swing_ankle_torque)
+    assert swing.all() and np.abs(log.swing_ankle_torque).max() < g1.torque_limit[5]
+    assert np.abs(log.swing_ankle_torque - u[:, 5]).max() < 0.05  # mid-interval vs start of interval
+    assert np.abs(log.swing_ankle_torque).max() > 0.1
+    assert joint_limit_excursion(log, g1)[0] < 1e-4  # the URDF's ranges, to the tracking error
+
+
+def test_g1_adapting_both_parameters_recovers_several_times_more(g1_setup):
+    from planar_biped.experiments import push_run
+
+    g1, config, family = g1_setup
+    run = {"config": config, "biped": g1, "family": family, "keep_log": False}
+    assert push_run(50.0, "none", **run).recovered
+    assert not push_run(75.0, "none", **run).recovered
+    both = push_run(500.0, "both", **run)
+    assert both.recovered, both.reason  # 10x what pure tracking survives
+
+
+@pytest.mark.slow
+def test_g1_push_sweep_orders_the_strategies(g1_setup):
+    from planar_biped.experiments import push_sweep
+
+    _, config, _ = g1_setup
+    result = push_sweep(["none", "p1", "both"], config=config, robot="g1")
+    none, p1, both = (result[s].max_push_N for s in ("none", "p1", "both"))
+    print(f"G1 maximum pushes: none {none:.0f} N, p1 {p1:.0f} N, both {both:.0f} N")
+    assert 0.0 < none < p1 < both and both > 5 * none

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from planar_biped.experiments import load_setup
+from planar_biped.model import Biped
 
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 
@@ -93,3 +94,37 @@ def test_play_writes_a_json_summary(tmp_path):
     _, family = load_setup()
     # (to a few µm: the 1 kHz tracking error of ~3e-6 rad moves the landing foot by that much).
     assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
+
+
+def test_g1_through_the_scripts(tmp_path):
+    """--robot g1: its family, its settings, its name in the JSON."""
+    sweep = tmp_path / "sweep.json"
+    out = run("push_sweep.py", "--robot", "g1", "--strategies", "none", "--json", str(sweep))
+    assert out.returncode == 0, out.stderr
+    result = json.loads(sweep.read_text())
+    assert result["robot"] == "g1" and 25.0 < result["max_push_N"]["none"] < 100.0
+    walk = tmp_path / "walk.json"
+    out = run("play.py", "--robot", "g1", "--run", "walk", "--steps", "2", "--json", str(walk))
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(walk.read_text())
+    _, family = load_setup("g1", None, Biped("g1").configure())
+    assert summary["robot"] == "g1" and summary["fell"] is None
+    assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
+
+
+@pytest.mark.slow
+def test_optimize_gaits_reports_the_robot_and_regenerates_g1s_preferred_gait(tmp_path):
+    report = tmp_path / "g1.json"
+    out = run("optimize_gaits.py", "--robot", "g1", "--preferred-only", "--json", str(report))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(report.read_text())
+    robot = data["robot"]
+    assert robot["name"] == "g1" and robot["total_mass_kg"] == pytest.approx(33.341, abs=1e-3)
+    assert robot["link_masses_kg"] == pytest.approx({"trunk": 18.969, "thigh": 4.572, "shank": 1.932, "foot": 0.682},
+                                                    abs=1e-3)
+    assert robot["thigh_m"] == pytest.approx(0.3366, abs=1e-4) and robot["shank_m"] == pytest.approx(0.3000, abs=1e-4)
+    assert robot["speed_m_s"] == pytest.approx(0.9004, abs=1e-4)
+    _, family = load_setup("g1", None, Biped("g1").configure())
+    committed = family.gaits[0]
+    assert data["preferred"]["step_length"] == pytest.approx(committed.step_length, abs=1e-7)
+    assert data["preferred"]["cost"] == pytest.approx(committed.cost, rel=1e-6)

@@ -417,7 +417,7 @@ class GaitOptimiser:
         C, T = self._unpack(x)
         ineq, _, record = (np.array(v).ravel() for v in terminal(x, step_length))
         vel_end, Lam = record[:2], record[2:4]
-        over = 1.0 + np.array(OVERRUN_POINTS) * self.config.overrun / T if self.config.overrun > 0.0 else []
+        over = 1.0 + np.array(OVERRUN_POINTS) * self.config.overrun / T if self.config.overrun > 0.0 else np.zeros(0)
         enforced = np.concatenate([self.base_points, over, extras])
         all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
