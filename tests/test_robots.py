@@ -472,3 +472,39 @@ def test_g1_push_sweep_orders_the_strategies(g1_setup):
     none, p1, both = (result[s].max_push_N for s in ("none", "p1", "both"))
     print(f"G1 maximum pushes: none {none:.0f} N, p1 {p1:.0f} N, both {both:.0f} N")
     assert 0.0 < none < p1 < both and both > 5 * none
+
+
+# -- biped7 keeps its numbers ---------------------------------------------------------------------
+def test_massless_feet_keep_the_five_joint_model_exactly(rng):
+    """No sixth joint, S = diag(STANCE_SIGN), one plain aba: the code path biped7's results come from."""
+    from planar_biped.model import STANCE_SIGN
+
+    biped = Biped()
+    assert not biped.massive_feet and biped.nj == 5
+    for side in SIDES:
+        stance = biped.stance[side]
+        assert stance.floating.nv == 8 and stance.fixed.nv == 5
+        np.testing.assert_array_equal(stance.S, np.diag(STANCE_SIGN))
+        for q1, dq1, _ in random_state(rng, 3):
+            q, v, tau = STANCE_SIGN * q1, STANCE_SIGN * dq1, rng.normal(0.0, 50.0, 5)
+            assert stance.joints(q) is q
+            a, ankle = stance.accelerations(q, v, tau)
+            np.testing.assert_array_equal(a, pin.aba(stance.fixed, stance.fixed.createData(), q, v, tau))
+            assert ankle == 0.0
+            M = pin.crba(stance.floating, stance.floating.createData(), np.concatenate([np.zeros(3), q]))
+            M = np.triu(M) + np.triu(M, 1).T
+            rd = stance.reduced_dynamics(q1, dq1)
+            np.testing.assert_array_equal(rd.M1, STANCE_SIGN[:, None] * M[3:, 3:] * STANCE_SIGN)
+            np.testing.assert_array_equal(rd.M2, M[:3, 3:] * STANCE_SIGN)
+
+
+@pytest.mark.slow
+def test_biped7_push_table_is_unchanged():
+    """The README's table, to the bisection's last step: 92 / 493 / 559 / 1430 N (~20 s)."""
+    from planar_biped.experiments import push_sweep
+
+    result = push_sweep()
+    assert {s: r.max_push_N for s, r in result.items()} == {"none": 92.1875, "p1": 492.96875, "p2": 558.59375,
+                                                             "both": 1430.46875}
+    assert {s: r.first_failure_N for s, r in result.items()} == {"none": 100.0, "p1": 500.0, "p2": 575.0,
+                                                                  "both": 1450.0}
