@@ -83,9 +83,10 @@ def test_data_flows_one_way():
 
 
 def test_package_data_ships_inside_the_package():
-    from planar_biped.robots import BIPED7_FAMILY, BIPED7_URDF
+    from planar_biped.robots import BIPED7_FAMILY, BIPED7_URDF, BUILTIN_ROBOTS, resource
 
-    for path in (BIPED7_URDF, BIPED7_FAMILY):
+    described = [resource(f"{name}{suffix}") for name in BUILTIN_ROBOTS for suffix in (".toml", "_family.npz")]
+    for path in (BIPED7_URDF, BIPED7_FAMILY, *described):
         assert path.is_file() and PACKAGE in path.resolve().parents
 
 

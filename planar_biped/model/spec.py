@@ -23,8 +23,8 @@ Pinocchio; nothing is copied.
 
 ``load_full_model`` builds the trunk-rooted planar model: the URDF with a planar root
 (x, z, pitch) at the trunk, every joint the description does not name locked at zero with
-``pin.buildReducedModel`` (locked bodies are lumped into their parents: a humanoid's arms
-hang in its trunk), then checked: the six kept joints form two trunk-hip-knee-ankle chains,
+``pin.buildReducedModel`` (locked bodies are lumped into their parents: a humanoid's arms,
+at their zero pose, become part of its trunk), then checked: the six kept joints form two trunk-hip-knee-ankle chains,
 each rotates about the world's +y axis at the zero pose, the legs are identical within
 ``SYMMETRY_TOL``. The visual geometry is reduced the same way (``visual_model``).
 
