@@ -202,7 +202,8 @@ def test_description_settings_are_checked(tmp_path):
     text = resource("g1.toml").read_text()
     for bad, message in (("[settings.gaits]\nspeed = 1.0\n", "not a group"),
                          ("[settings.gait]\nsped = 1.0\n", "not a setting of GaitConfig"),
-                         ("[settings.gait]\nspeed = 'fast'\n", "must be a number")):
+                         ("[settings.gait]\nspeed = 'fast'\n", "must be a number"),
+                         ("[settings.gait]\nstep_lengths = ['long']\n", "list of numbers")):
         path = tmp_path / "g1_bad.toml"
         path.write_text(text.split("[settings.gait]")[0] + bad)
         with pytest.raises(RobotModelError, match=message):

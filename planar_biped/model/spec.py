@@ -189,7 +189,7 @@ class RobotSpec:
             raise RobotModelError(f"robot description {path} lacks {exc.args[0]!r}: it needs name, urdf, trunk, "
                                   "[legs.left] and [legs.right] (hip, knee, ankle), [feet.left] and [feet.right] "
                                   "(sole, heel, toe frames, or contact = \"collision\")") from None
-        except TypeError as exc:
+        except (TypeError, ValueError) as exc:
             raise RobotModelError(f"robot description {path}: {exc}") from None
         urdf, package_dirs = _resolve_urdf(urdf_ref, path)
         return cls(name, urdf, trunk, legs, feet, package_dirs, path, settings)  # type: ignore[arg-type]
@@ -236,6 +236,8 @@ def _settings(table: Any) -> tuple[tuple[str, str, Any], ...]:
                 raise TypeError(f"settings.{group}.{key} is not a setting of {type(defaults).__name__}")
             default = getattr(defaults, key)
             if isinstance(default, tuple):
+                if not isinstance(value, list) or not all(isinstance(v, (int, float)) for v in value):
+                    raise TypeError(f"settings.{group}.{key} must be a list of numbers, got {value!r}")
                 value = tuple(float(v) for v in value)
             elif isinstance(default, bool) or isinstance(value, bool):
                 value = bool(value)
