@@ -26,16 +26,23 @@ import math  # noqa: E402
 import shlex  # noqa: E402
 import sys  # noqa: E402
 from collections.abc import Callable, Sequence  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
 from pathlib import Path  # noqa: E402
-from typing import Any, NoReturn  # noqa: E402
+from typing import TYPE_CHECKING, Any, NoReturn  # noqa: E402
 
 from . import config_io  # noqa: E402
-from .config import Config  # noqa: E402
-from .errors import ConfigError, FamilyError, FamilySettingsError, PlanarBipedError  # noqa: E402
-from .robots import BIPED7_FAMILY  # noqa: E402
+from .errors import ConfigError, FamilyError, FamilySettingsError, PlanarBipedError, RobotModelError  # noqa: E402
+from .robots import BUILTIN_ROBOTS  # noqa: E402
+
+if TYPE_CHECKING:
+    from .config import Config
+    from .model.biped import Biped
+    from .reference.family import Family
 
 #: The adaptation strategies, as the scripts accept them (``control.STRATEGIES``).
 STRATEGIES = ("none", "p1", "p2", "both")
+#: The robots shipped with the package, as ``--robot`` accepts them.
+ROBOTS = BUILTIN_ROBOTS
 #: The engine a script runs when it has no ``--engine`` (``experiments.closed_loop.PLANTS``).
 BUILTIN_ENGINE = "rigid"
 
@@ -44,8 +51,13 @@ FamilyOf = Callable[[argparse.Namespace], "str | Path | None"]
 
 
 def script_family(args: argparse.Namespace) -> Path:
-    """The family a script loads: its ``--family`` if it has one, else the package's."""
-    return Path(getattr(args, "family", None) or BIPED7_FAMILY)
+    """The family a script loads: its ``--family`` if it has one, else its robot's (``RobotSpec.family_path``)."""
+    given = getattr(args, "family", None)
+    if given:
+        return Path(given)
+    from .model.spec import load_spec
+
+    return load_spec(getattr(args, "robot", "biped7")).family_path
 
 
 class Parser(argparse.ArgumentParser):
@@ -77,15 +89,18 @@ class Parser(argparse.ArgumentParser):
         return parsed
 
     def resolve_config(self, args: argparse.Namespace) -> Config:
-        """The configuration of ``--config`` and ``--set``; handles ``--print-config``; checks the family.
+        """The configuration: the robot's defaults, then ``--config``, then ``--set``; checks the family.
 
-        Every problem is one line and exit status 2, before any work: an unknown setting, a
+        The robot's defaults are ``Config``'s scaled to its size (``Biped.configure``; biped7's
+        are ``config.DEFAULT``). ``--print-config`` prints the result and exits. Every problem
+        is one line and exit status 2, before any work: an unknown robot, an unknown setting, a
         wrong value, a malformed file, or a reference family made for other gait or contact
         settings (with the ``optimize_gaits.py`` command that makes one for these).
         """
+        robot = getattr(args, "robot", "biped7")
         try:
-            config = config_io.resolve(args.config_file, args.settings)
-        except ConfigError as exc:
+            config = config_io.resolve(args.config_file, args.settings, base=robot_defaults(robot))
+        except (ConfigError, RobotModelError) as exc:
             self.error(str(exc))
         if args.print_config:
             sys.stdout.write(config_io.to_toml(config))
@@ -95,17 +110,19 @@ class Parser(argparse.ArgumentParser):
             from .experiments import load_setup
 
             try:
-                load_setup(family_path=str(family), config=config)
+                load_setup(robot=robot, family_path=str(family), config=config)
             except FamilySettingsError as exc:
                 self.error(self._family_advice(args, exc))
-            except FamilyError as exc:
+            except (FamilyError, RobotModelError) as exc:
                 self.error(str(exc))
         return config
 
     def _family_advice(self, args: argparse.Namespace, exc: FamilySettingsError) -> str:
         given = [f"{key} = {config_io.toml_value(was)}, not {config_io.toml_value(now)}"
                  for key, was, now in exc.differences]
-        options = (["--config", str(args.config_file)] if args.config_file is not None else []) + [
+        robot = getattr(args, "robot", "biped7")
+        options = (["--robot", robot] if robot != "biped7" else []) + (
+            ["--config", str(args.config_file)] if args.config_file is not None else []) + [
             part for assignment in args.settings for part in ("--set", assignment)]
         make = shlex.join(["python", "scripts/optimize_gaits.py", *options])
         where = (f"`{make} --out FAMILY.npz`, then pass --family FAMILY.npz" if "family" in vars(args)
@@ -207,6 +224,84 @@ def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") 
     """``--json PATH``: write ``what`` as JSON, with its provenance (the path checked before any work)."""
     parser.add_argument("--json", type=output_file, metavar="PATH", default=None,
                         help=f"write {what} as JSON, with what made them (settings, versions, hashes)")
+
+
+def robot_reference(text: str) -> str:
+    """An argparse ``type`` for ``--robot``: a built-in robot's name, or an existing description (.toml) or URDF."""
+    if text in ROBOTS:
+        return text
+    path = Path(text).expanduser()
+    if path.suffix not in (".toml", ".urdf"):
+        raise argparse.ArgumentTypeError(f"unknown robot {text!r}: choose {', '.join(ROBOTS)}, or give a "
+                                         "description PATH.toml (or a URDF with the project's names)")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"robot description {path} not found")
+    return str(path)
+
+
+def add_robot_option(parser: argparse.ArgumentParser) -> None:
+    """``--robot {biped7,g1} | PATH.toml``: which robot to work on (checked at parse time)."""
+    parser.add_argument("--robot", type=robot_reference, default="biped7",
+                        metavar="{" + ",".join(ROBOTS) + "}|PATH.toml",
+                        help="the robot: a built-in one, or a description file (see planar_biped/robots/g1.toml); "
+                             "its settings follow from its leg length, its family file lies beside it")
+
+
+@dataclass(frozen=True)
+class RobotSetup:
+    """What a script works on: the robot, its settings and where its reference family is.
+
+    Attributes:
+        robot: the ``--robot`` reference as given (a name or a path; picklable for workers).
+        biped: the robot, built with ``config.contact``.
+        config: ``Config``'s defaults scaled to the robot (``Biped.configure``), then any adjustment.
+        family_path: its family file (``RobotSpec.family_path`` unless the script was given one).
+    """
+
+    robot: str
+    biped: Biped
+    config: Config
+    family_path: Path
+
+    def family(self) -> Family:
+        """The robot's reference family, checked against its URDF, description and settings (cached)."""
+        from .experiments.setup import load_setup
+
+        return load_setup(self.robot, str(self.family_path), self.config)[1]
+
+
+def robot_defaults(robot: str) -> Config:
+    """``Config``'s defaults scaled to ``robot``'s size, with its description's own settings (cached)."""
+    from .model.biped import Biped
+
+    if robot not in _DEFAULTS:
+        from .config import DEFAULT
+
+        _DEFAULTS[robot] = Biped(robot).configure(DEFAULT)
+    return _DEFAULTS[robot]
+
+
+_DEFAULTS: dict[str, Config] = {}
+
+
+def robot_setup(args: argparse.Namespace, family: Path | str | None = None) -> RobotSetup:
+    """The robot of ``args.robot`` (``add_robot_option``), its settings and its family file.
+
+    Args:
+        args: the parsed command line; ``args.config`` (``add_config_options``) holds the
+            resolved settings, else the robot's defaults are used.
+        family: the family file, if the script was given one (default: the robot's own).
+
+    Raises:
+        RobotModelError: the description or URDF cannot be loaded.
+    """
+    from .experiments.setup import build_biped
+
+    robot = getattr(args, "robot", "biped7")
+    config = getattr(args, "config", None) or robot_defaults(robot)
+    biped = build_biped(robot, config.contact)
+    path = Path(family) if family else biped.spec.family_path
+    return RobotSetup(robot, biped, config, path)
 
 
 def report_provenance(parser: Parser, args: argparse.Namespace, biped: Any = None, family: Any = None,

@@ -244,6 +244,11 @@ class GaitConfig(Section):
         touchdown_speed_cap: Optional cap on the landing foot's horizontal speed [m/s].
         cost_per_metre: Use int(sum u^2) / L instead of int(sum u^2) (an option, off).
         tol: IPOPT tolerance and the dense-check tolerance on violations [-].
+        overrun: The path constraints (9)-(10), the trunk and the joint limits also hold this
+            long past the step's end [s], on the polynomials extended. The controller
+            evaluates the reference at mid-interval, up to half a control period past the
+            touchdown it does not know about yet; a gait whose wrench ends on a bound (G1's
+            friction) needs this. 0: only on [0, T] (biped7's family).
     """
 
     speed: float = setting(1.0, "m/s", gt=0.0)
@@ -257,6 +262,7 @@ class GaitConfig(Section):
     touchdown_speed_cap: float | None = setting(None, "m/s", ge=0.0)
     cost_per_metre: bool = setting(False)
     tol: float = setting(1e-8, "-", gt=0.0, lt=1.0)
+    overrun: float = setting(0.0, "s", ge=0.0)
 
 
 @dataclass(frozen=True)
@@ -333,6 +339,11 @@ class PushProtocol(Section):
     pace_tol: float = setting(0.02, "-", gt=0.0)
 
 
+#: The leg length, hip axis to sole [m], for which the size-dependent defaults are given
+#: (biped7's); ``RobotSpec.configure`` scales them to another robot's leg.
+REFERENCE_LEG_LENGTH = 0.85
+
+
 @dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them.
@@ -342,6 +353,11 @@ class Config:
 
     Raises:
         ConfigError: a field is not an instance of its section's class.
+
+    The settings measured in metres or tied to the robot's size (``GaitConfig.speed`` and
+    ``step_lengths``, ``ControlConfig.p1_domain``, ``SimConfig.hip_min_height``) are given
+    for a robot whose leg, hip axis to sole, is ``REFERENCE_LEG_LENGTH`` (biped7's);
+    ``RobotSpec.configure`` / ``Biped.configure`` scale them to another robot.
     """
 
     contact: ContactConfig = field(default_factory=ContactConfig)

@@ -8,7 +8,7 @@ comparison, the alternative it argues against (p1 itself switched instantaneousl
 from __future__ import annotations
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
-from planar_biped.experiments import HoleResult, hole_run, load_setup  # noqa: E402
+from planar_biped.experiments import HoleResult, hole_run  # noqa: E402
 
 
 def _summary(result: HoleResult) -> dict:
@@ -20,6 +20,7 @@ def _summary(result: HoleResult) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="avoid_hole.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     parser.add_argument("--delta", type=float, default=0.10,
                         help="step-length change [m]; p1* + delta must stay in the family's domain")
     parser.add_argument("--steps", type=cli.number("int", 4), default=8, help="steps to simulate, >= 4")
@@ -28,8 +29,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--figure", type=cli.output_file, metavar="PATH", help="write the paper's figure 8 (PNG)")
     cli.add_config_options(parser)
     args = parser.parse_args(argv)
-    config = args.config
-    biped, family = load_setup(config=config)
+    setup = cli.robot_setup(args)
+    config, biped, family = setup.config, setup.biped, setup.family()
     provenance = cli.report_provenance(parser, args, biped, family)
     smooth = hole_run(args.delta, "reference", args.steps, args.strategy, config, biped, family)
     instant = hole_run(args.delta, "instant", args.steps, args.strategy, config, biped, family)
@@ -44,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
 
         figure_hole(biped, family, smooth, args.figure, instant=instant, config=config, provenance=provenance)
         print(f"wrote {args.figure}")
-    cli.write_json(args.json, _summary(smooth) | {"instant_switch": _summary(instant)}, provenance)
+    cli.write_json(args.json, {"robot": biped.name} | _summary(smooth) | {"instant_switch": _summary(instant)},
+                   provenance)
     return 0
 
 

@@ -25,7 +25,7 @@ from planar_biped.bench import (
     time_model,
     time_qp,
 )
-from planar_biped.experiments import load_setup, push_run, push_sweep, steady_walk
+from planar_biped.experiments import push_run, push_sweep, steady_walk
 
 
 def _stats(samples: list[float]) -> dict:
@@ -36,14 +36,15 @@ def _stats(samples: list[float]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="bench.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     cli.add_json_option(parser)
     parser.add_argument("--repeat", type=cli.number("int", 1), default=30, help="repetitions of each micro-benchmark")
     parser.add_argument("--quick", action="store_true", help="skip the sweep and the gait regeneration")
     cli.add_config_options(parser)
     args = parser.parse_args(argv)
-    config = args.config
-    biped, family = load_setup(config=config)
-    out: dict = {"machine": machine_description()}
+    setup = cli.robot_setup(args)
+    biped, family, config = setup.biped, setup.family(), setup.config
+    out: dict = {"machine": machine_description(), "robot": biped.name}
 
     tick_path, api = time_model(biped, family, args.repeat)
     out["model_us"] = _stats(tick_path)
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
 
     walks = []
     for _ in range(3):
-        result, wall = time_calls(lambda: steady_walk(20, "both", config, biped=biped, family=family))
+        result, wall = time_calls(lambda: steady_walk(20, "both", config=config, biped=biped, family=family))
         walks.append(result.log.t[-1] / wall)
     out["realtime_factor"] = float(np.median(walks))
     out["realtime_factor_runs"] = walks
@@ -79,11 +80,12 @@ def main(argv: list[str] | None = None) -> int:
     if not args.quick:
         out["sweep_seconds"] = {}
         start = time.perf_counter()
-        sweep1 = push_sweep(config=config)
+        sweep = {"config": config, "robot": setup.robot, "family_path": str(setup.family_path)}
+        sweep1 = push_sweep(**sweep)
         out["sweep_seconds"]["workers_1"] = time.perf_counter() - start
         start = time.perf_counter()
         with ProcessPoolExecutor(max_workers=2) as pool:
-            sweep2 = push_sweep(executor=pool, workers=2, config=config)
+            sweep2 = push_sweep(executor=pool, workers=2, **sweep)
         out["sweep_seconds"]["workers_2"] = time.perf_counter() - start
         same = all(sweep1[s].max_push_N == sweep2[s].max_push_N for s in sweep1)
         out["sweep_max_push_N"] = {s: r.max_push_N for s, r in sweep2.items()}

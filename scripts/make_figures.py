@@ -18,8 +18,7 @@ from tqdm import tqdm  # noqa: E402
 
 from planar_biped import cli  # first: limits BLAS threads before numpy loads
 from planar_biped.config import DEFAULT  # noqa: E402
-from planar_biped.experiments import hole_run, load_setup, push_run  # noqa: E402
-from planar_biped.robots import BIPED7_FAMILY  # noqa: E402
+from planar_biped.experiments import hole_run, push_run  # noqa: E402
 from planar_biped.viz import figures as plots  # noqa: E402
 
 #: Forces tried for figure 7, in order [N]: the paper's 600 N, then down in 50 N steps.
@@ -102,26 +101,28 @@ def hole_figure(out: Path, biped, family, n_steps: int = 8, delta: float = 0.10,
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="make_figures.py", description=__doc__,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--out", type=cli.output_dir, default=Path("figures"),
-                        help="output directory (default: %(default)s)")
-    parser.add_argument("--family", type=Path, default=BIPED7_FAMILY, help="reference family (default: the package's)")
+    cli.add_robot_option(parser)
+    parser.add_argument("--out", type=cli.output_dir, default=None,
+                        help="output directory (default: figures/, or figures/NAME for another robot than biped7)")
+    parser.add_argument("--family", type=Path, default=None, help="reference family (default: the robot's)")
     cli.add_json_option(parser, "a machine-readable summary")
     cli.add_config_options(parser)
     args = parser.parse_args(argv)
     start = time.perf_counter()
     report: dict = {}
-    config = args.config
-    biped, family = load_setup(family_path=str(args.family), config=config)
+    setup = cli.robot_setup(args, family=args.family)
+    biped, family, config = setup.biped, setup.family(), setup.config
+    out = args.out or cli.output_dir("figures" if biped.name == "biped7" else f"figures/{biped.name}")
     provenance = cli.report_provenance(parser, args, biped, family)
     with tqdm(total=3, desc="figures", unit="fig") as bar:
         bar.set_postfix_str("4-6: gaits and family")
-        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, args.out, provenance)]
+        report["gait_figures"] = [str(p) for p in plots.save_gait_figures(biped, family, out, provenance)]
         bar.update()
         bar.set_postfix_str("7: push")
-        _, report["push"] = push_figure(args.out, biped, family, config=config, provenance=provenance)
+        _, report["push"] = push_figure(out, biped, family, config=config, provenance=provenance)
         bar.update()
         bar.set_postfix_str("8: hole")
-        _, report["hole"] = hole_figure(args.out, biped, family, config=config, provenance=provenance)
+        _, report["hole"] = hole_figure(out, biped, family, config=config, provenance=provenance)
         bar.update()
     report["seconds"] = time.perf_counter() - start
     push = report["push"]

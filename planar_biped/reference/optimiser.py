@@ -1,19 +1,21 @@
 """The NLP of one optimal step (section 4.2, first two bullets), solved with CasADi/IPOPT.
 
-Each of the five massive joints q1 follows a 4th-degree polynomial of time over [0, T].
-The optimiser minimises the paper's energy criterion int_0^T sum u_i^2 dt subject to the
-single-support dynamics (7)-(8), the contact and torque inequalities (9)-(10) with the CoP
-kept ``GaitConfig.cop_margin`` inside the foot, and periodicity through the impact law (6),
-plus the constraints without which the optimum degenerates (``docs/modelling.md``: trunk
-within +-30 deg, swing-foot clearance, downward touchdown, physical impact, no knee
-hyperextension).
+Each of the five joints q1 follows a 4th-degree polynomial of time over [0, T].
+The optimiser minimises the paper's energy criterion int_0^T sum u_i^2 dt (every torque of
+(7), the swing ankle's too when the feet have mass) subject to the single-support dynamics
+(7)-(8), the contact and torque inequalities (9)-(10) with the CoP kept
+``GaitConfig.cop_margin`` inside the foot, the URDF's position limits of the six leg joints
+(q1 and the slaved swing ankle), and periodicity through the impact law (6), plus the
+constraints without which the optimum degenerates (``docs/modelling.md``: trunk within
++-30 deg, swing-foot clearance, downward touchdown, physical impact).
 
 The dynamics are CasADi expressions generated from the Pinocchio model's own tree
 (``model.casadi_twin``); IPOPT solves the NLP with the exact Hessian. The path constraints
-are enforced at Gauss-Legendre nodes (plus both ends of the step), then checked on a grid
-``check_factor`` times denser; violated check points join the enforced set and the NLP is
-solved again (an exchange method for this semi-infinite problem), so the returned gait
-satisfies every constraint on the dense grid.
+are enforced at Gauss-Legendre nodes (plus both ends of the step, and past its end over
+``GaitConfig.overrun``), then checked on a grid ``check_factor`` times denser; violated
+check points join the enforced set and the NLP is solved again (an exchange method for
+this semi-infinite problem), so the returned gait satisfies every constraint on the dense
+grid.
 
 Time is normalised inside the NLP, s = t / T in [0, 1], which keeps the coefficients of the
 polynomials of order one whatever the duration; ``Gait`` stores them in powers of t [s].
@@ -30,10 +32,10 @@ import numpy as np
 
 from ..config import DEFAULT, GaitConfig
 from ..errors import OptimisationError, ParameterError
-from ..model.biped import Biped
+from ..model.biped import LIMITED_JOINTS, Biped
 from ..model.casadi_twin import StanceFunctions
-from ..model.coordinates import NQ1, Q1_NAMES, STANCE_SIGN
-from ..model.impact import RELABEL_POSITION, RELABEL_VELOCITY
+from ..model.coordinates import NQ1, Q1_NAMES, STANCE_SIGN, SWING_ANKLE_ROW
+from ..model.impact import RELABEL_POSITION, RELABEL_VELOCITY, STANCE_ANKLE
 from .gait import NCOEF, Gait, basis
 
 #: Enforced path rows keep this many check tolerances of slack (see ``_solver``).
@@ -48,10 +50,10 @@ _MAX_EXCHANGES = 8
 _MAX_ITER = 300
 #: Range of the free duration of the preferred gait [s].
 DURATION_BOUNDS = (0.15, 1.5)
-#: Names of the inequality rows at one point of the step, in the order of ``_path_fn``.
-PATH_CONSTRAINTS = tuple([f"torque_max_{n}" for n in Q1_NAMES] + [f"torque_min_{n}" for n in Q1_NAMES]
-                         + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
-                            "trunk_forward", "trunk_backward", "knee_stance", "knee_swing", "clearance"])
+#: A URDF position limit beyond this magnitude [rad] means "unlimited" (continuous joints).
+UNLIMITED = 1e6
+#: Where the path constraints are enforced past the step's end, as fractions of ``GaitConfig.overrun``.
+OVERRUN_POINTS = (0.5, 1.0)
 #: A start is (initial duration T [s], coefficients in powers of s (5x5) [rad]).
 Start = tuple[float, np.ndarray]
 
@@ -73,12 +75,25 @@ class GaitOptimiser:
         self.stance = biped.stance["left"]  # the legs are identical: one side serves both
         self.fun = StanceFunctions(self.stance, STANCE_SIGN, biped.foot.ankle_height)
         self.G, self.g = biped.constraint_rows(config.cop_margin)
+        torques = list(Q1_NAMES) + ["swing_ankle"] * (biped.nj - NQ1)
+        # The URDF's finite position limits of the six joints (q1 and the slaved swing ankle).
+        self.limits = [(k, side, float(value)) for k, name in enumerate(LIMITED_JOINTS)
+                       for side, value in (("min", biped.position_limits[k, 0]), ("max", biped.position_limits[k, 1]))
+                       if abs(value) < UNLIMITED]
+        #: Names of the inequality rows at one point of the step, in the order of ``_path_fn``.
+        self.path_names = tuple([f"torque_max_{n}" for n in torques] + [f"torque_min_{n}" for n in torques]
+                                + ["friction_forward", "friction_backward", "normal_force", "cop_heel", "cop_toe",
+                                   "trunk_forward", "trunk_backward"]
+                                + [f"position_{side}_{LIMITED_JOINTS[k]}" for k, side, _ in self.limits]
+                                + ["clearance"])
         nodes, weights = np.polynomial.legendre.leggauss(config.n_nodes)
         self.quad_nodes = 0.5 * (nodes + 1.0)
         self.quad_weights = 0.5 * weights
         # Both ends of the step join the enforced set: the dense grid contains them.
         self.base_points = np.concatenate([[0.0], self.quad_nodes, [1.0]])
         self.check_points = np.linspace(0.0, 1.0, config.check_factor * config.n_nodes + 1)
+        if not (np.isfinite(config.overrun) and config.overrun >= 0.0):
+            raise ParameterError(f"overrun must be a non-negative number of seconds, got {config.overrun}")
         self._path_fn = self._build_path_function()
         self._solvers: dict = {}
 
@@ -96,14 +111,16 @@ class GaitOptimiser:
         pos, _ = self.fun.swing_sole(q, dq)
         cfg = self.config
         pitch = -(q[0] + q[1] + q[2])
-        knee_min = self.biped.knee_min
+        joints = ca.vertcat(q, ca.DM(SWING_ANKLE_ROW).T @ q)  # the six of ``LIMITED_JOINTS``
+        limits = [value - joints[k] if side == "min" else joints[k] - value for k, side, value in self.limits]
         rows = ca.vertcat(
             ca.DM(self.G) @ ca.vertcat(u, lam) - ca.DM(self.g),  # (9)-(10), CoP with margin
             pitch - cfg.trunk_limit, -pitch - cfg.trunk_limit,
-            knee_min - q[1], knee_min - q[4],
+            *limits,
             # Clearance profile clearance * 4 s (1 - s): zero at both ends, where the
-            # touchdown/lift-off conditions take over.
-            cfg.clearance * 4.0 * s * (1.0 - s) - pos[1],
+            # touchdown/lift-off conditions take over; void past the end (the overrun),
+            # where the landing foot would be below the ground.
+            ca.if_else(s < 1.0, cfg.clearance * 4.0 * s * (1.0 - s) - pos[1], -1.0),
         )
         return ca.Function("path", [C, T, s], [rows, u])
 
@@ -111,6 +128,8 @@ class GaitOptimiser:
         """Names of the touchdown and impact inequalities, in the order of ``_terminal_function``."""
         names = ["touchdown_descent", "liftoff", "impulse_normal", "impact_friction_forward",
                  "impact_friction_backward"]
+        if self.fun.massive_feet:
+            names += ["impulse_cop_heel", "impulse_cop_toe"]
         if self.config.touchdown_speed_cap is not None:
             names += ["touchdown_speed_forward", "touchdown_speed_backward"]
         return names
@@ -118,7 +137,8 @@ class GaitOptimiser:
     def _terminal_function(self, kind: str) -> ca.Function:
         """(x, L) -> touchdown and impact inequalities (<= 0), equalities (= 0), and a record.
 
-        x = [vec(C), T, v+ (without the foot pitch), Lambda]; C in powers of s.
+        x = [vec(C), T, v+ (without the foot pitch), Lambda (and mu with massive feet)]; C in
+        powers of s.
         """
         cfg = self.config
         C = ca.SX.sym("C", NQ1, NCOEF)
@@ -128,33 +148,46 @@ class GaitOptimiser:
         vplus = ca.SX.zeros(self.stance.floating.nv)
         for j, i in enumerate(keep):
             vplus[i] = vk[j]
-        Lam = ca.SX.sym("Lambda", 2)
+        Lam = ca.SX.sym("Lambda", self.fun.n_impulse)
+        mu_a = ca.SX.sym("mu", 1 if self.fun.massive_feet else 0)
         par = ca.SX.sym("L")
         L = cfg.speed * T if kind == "preferred" else par
-        x = ca.vertcat(ca.vec(C), T, vk, Lam)
+        x = ca.vertcat(ca.vec(C), T, vk, Lam, mu_a)
         q_end, dq_end = C @ ca.DM(basis(1.0, 0)[0]), C @ ca.DM(basis(1.0, 1)[0]) / T
         q_start, dq_start = C @ ca.DM(basis(0.0, 0)[0]), C @ ca.DM(basis(0.0, 1)[0]) / T
         pos_end, vel_end = self.fun.swing_sole(q_end, dq_end)
         M, J_land, J_lift = self.fun.impact_terms(q_end)
         nb = self.fun.nb
-        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(STANCE_SIGN) * dq_end)  # stance foot was still
+        v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(self.fun.S) @ dq_end)  # stance foot was still
         lift = J_lift @ vplus
         mu = self.biped.contact.mu
         ineq = [vel_end[1],  # the swing foot lands moving down
                 -lift[1],  # the old stance foot lifts off
                 -Lam[1],  # the impulse pushes
                 Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]]  # and lies in the friction cone
+        if self.fun.massive_feet:
+            # The impulse's centre of pressure on the landing sole, -(m + h Lx) / Lz, inside the margin.
+            foot, margin = self.biped.foot, cfg.cop_margin
+            moment = Lam[2] + foot.ankle_height * Lam[0]
+            ineq += [moment + (foot.heel_x + margin) * Lam[1], -moment - (foot.toe_x - margin) * Lam[1]]
         if cfg.touchdown_speed_cap is not None:
             ineq += [vel_end[0] - cfg.touchdown_speed_cap, -vel_end[0] - cfg.touchdown_speed_cap]
+        if self.fun.massive_feet:
+            # (6) with massive feet: every row, the lifting ankle's impulse mu on its own coordinate.
+            servo = ca.SX.zeros(self.stance.floating.nv)
+            servo[STANCE_ANKLE] = mu_a
+            law = M @ (vplus - v_minus) - J_land.T @ Lam - servo
+        else:
+            law = (M @ (vplus - v_minus) - J_land.T @ Lam)[keep]
         eq = ca.vertcat(
             pos_end[1], pos_end[0] - L,  # the swing sole lands at height 0, one step ahead
             q_start - ca.DM(RELABEL_POSITION) @ q_end,  # periodic positions
-            (M @ (vplus - v_minus) - J_land.T @ Lam)[keep],  # impact law (6)
+            law,  # impact law (6)
             J_land @ vplus,  # the landing foot stops
             # periodic velocities: the post-impact state, relabelled, starts the step
-            dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:]),
+            dq_start - ca.DM(RELABEL_VELOCITY) @ ca.vertcat(vplus[self.fun.base_pitch], vplus[nb:nb + NQ1]),
         )
-        record = ca.vertcat(vel_end, Lam, lift)
+        record = ca.vertcat(vel_end, Lam[:2], lift)
         return ca.Function(f"terminal_{kind}", [x, par], [ca.vertcat(*ineq), eq, record])
 
     def _solver(self, kind: str, n_extra: int, warm: bool):
@@ -168,7 +201,7 @@ class GaitOptimiser:
             return self._solvers[key]
         cfg = self.config
         terminal = self._terminal_function(kind)
-        nx = NQ1 * NCOEF + 1 + len(self.fun.impact_keep) + 2
+        nx = NQ1 * NCOEF + 1 + len(self.fun.impact_keep) + self.fun.n_impulse + int(self.fun.massive_feet)
         x = ca.SX.sym("x", nx)
         p = ca.SX.sym("p", 1 + n_extra)  # [L, s of the exchange points]
         C = ca.reshape(x[: NQ1 * NCOEF], NQ1, NCOEF)
@@ -181,6 +214,11 @@ class GaitOptimiser:
             cost = cost / (cfg.speed * T if kind == "preferred" else p[0])
         # The clearance row (the last) is void at both ends, where the feet touch the ground.
         path_blocks = [ca.vec(rows[:-1, [0, nbase - 1]]), ca.vec(rows[:, 1:-1])]
+        if cfg.overrun > 0.0:
+            # Past the step's end (no clearance there): s = 1 + k overrun / T, as T varies.
+            over = 1.0 + ca.DM(OVERRUN_POINTS).T * cfg.overrun / T
+            rows_over, _ = self._path_fn.map(len(OVERRUN_POINTS))(C, T, over)
+            path_blocks.append(ca.vec(rows_over[:-1, :]))
         if n_extra:
             extra, _ = self._path_fn.map(n_extra)(C, T, p[1:].T)
             path_blocks.append(ca.vec(extra))
@@ -203,7 +241,7 @@ class GaitOptimiser:
         # Back the path rows off by the check tolerance: a peak found next to an enforced
         # point then has that much room, and the exchange rounds terminate.
         ubg[: path.numel()] = -_BACKOFF * cfg.tol
-        entry = (solver, lbg, ubg, terminal, path.numel() - n_extra * len(PATH_CONSTRAINTS))
+        entry = (solver, lbg, ubg, terminal, path.numel() - n_extra * len(self.path_names))
         self._solvers[key] = entry
         return entry
 
@@ -213,11 +251,12 @@ class GaitOptimiser:
         return C, float(x[NQ1 * NCOEF])
 
     def _pack(self, C: np.ndarray, T: float) -> np.ndarray:
-        """Initial x: coefficients and duration, the impact's v+ and Lambda from Pinocchio."""
+        """Initial x: coefficients and duration, the impact's v+, Lambda (and mu) from Pinocchio."""
         q_end = C @ basis(1.0, 0)[0]
         dq_end = C @ basis(1.0, 1)[0] / T
-        vplus, Lam, _ = self.fun.impact(q_end, dq_end)
-        return np.concatenate([C.T.ravel(), [T], vplus[self.fun.impact_keep], Lam])
+        vplus, Lam, _, mu = self.fun.impact(q_end, dq_end)
+        tail = [mu] if self.fun.massive_feet else []
+        return np.concatenate([C.T.ravel(), [T], vplus[self.fun.impact_keep], Lam, tail])
 
     def path_rows(self, C: np.ndarray, T: float, points: np.ndarray) -> np.ndarray:
         """Inequality rows h(s) <= 0 at each s, shape (len(points), n_rows)."""
@@ -302,12 +341,12 @@ class GaitOptimiser:
             x0, multipliers, terminal, status, cost = self._exchange_round(
                 kind, step_length, x0, lbx, ubx, extras, multipliers, exchange)
             C, T = self._unpack(x0)
-            rows = self.path_rows(C, T, self.check_points)
+            rows = self.path_rows(C, T, self._check_grid(T))
             peaks, peak_values = self._refined_peaks(C, T, rows)
             worst = float(np.concatenate([rows.max(axis=1), peak_values]).max())
             if worst <= self.config.tol:
                 break
-            bad = self._new_exchange_points(peaks, peak_values, extras)
+            bad = self._new_exchange_points(peaks, peak_values, extras, T)
             if not bad:
                 raise OptimisationError(f"the dense check finds a violation of {worst:.3g} at an enforced "
                                         f"point ({kind}, L = {step_length} m): IPOPT's tolerance is too loose")
@@ -323,7 +362,7 @@ class GaitOptimiser:
         Returns:
             (x, multipliers for the next round, the terminal function, IPOPT's status, cost).
         """
-        nrow = len(PATH_CONSTRAINTS)
+        nrow = len(self.path_names)
         # Pad the exchange points to a multiple of _SLOTS (building a solver costs more than
         # solving it, so few sizes are built) with the node of most slack, whose duplicate
         # rows cannot make the constraints degenerate.
@@ -350,12 +389,27 @@ class GaitOptimiser:
         return (np.array(sol["x"]).ravel(), (lam_g, np.array(sol["lam_x"]).ravel()), terminal, status,
                 float(sol["f"]))
 
-    def _new_exchange_points(self, peaks: list[float], peak_values: np.ndarray, extras: list[float]) -> list[float]:
+    def _s_max(self, T: float) -> float:
+        """The last normalised time at which the path constraints hold: 1 + overrun / T."""
+        return 1.0 + self.config.overrun / T
+
+    def _check_grid(self, T: float) -> np.ndarray:
+        """The dense check grid over [0, 1], continued at the same spacing over the overrun."""
+        grid = self.check_points
+        if self.config.overrun <= 0.0:
+            return grid
+        h = grid[1] - grid[0]
+        s_max = self._s_max(T)
+        past = np.minimum(1.0 + h * np.arange(1, int(np.ceil((s_max - 1.0) / h)) + 1), s_max)
+        return np.concatenate([grid, past])
+
+    def _new_exchange_points(self, peaks: list[float], peak_values: np.ndarray, extras: list[float],
+                             T: float) -> list[float]:
         """The violated peaks, each with a small cluster around it, not enforced yet."""
         # The peak still drifts as the solution changes, and the cluster keeps it pinned.
         known = set(extras) | set(self.base_points)
         h = self.check_points[1] - self.check_points[0]
-        return sorted({float(np.clip(s + d, 0.0, 1.0)) for s, v in zip(peaks, peak_values, strict=True)
+        return sorted({float(np.clip(s + d, 0.0, self._s_max(T))) for s, v in zip(peaks, peak_values, strict=True)
                        if v > self.config.tol for d in (0.0, -h / 8, h / 8, -h / 64, h / 64)} - known)
 
     def _gait(self, kind, step_length, x, terminal, status, cost, rows, extras, peaks, exchanges) -> Gait:
@@ -363,11 +417,12 @@ class GaitOptimiser:
         C, T = self._unpack(x)
         ineq, _, record = (np.array(v).ravel() for v in terminal(x, step_length))
         vel_end, Lam = record[:2], record[2:4]
-        enforced = np.concatenate([self.base_points, extras])
+        over = 1.0 + np.array(OVERRUN_POINTS) * self.config.overrun / T if self.config.overrun > 0.0 else np.zeros(0)
+        enforced = np.concatenate([self.base_points, over, extras])
         all_rows = np.concatenate([rows, self.path_rows(C, T, enforced), self.path_rows(C, T, np.array(peaks))])
         slack = all_rows.max(axis=0)
         names = self._terminal_names()
-        active = [n for n, v in zip(PATH_CONSTRAINTS, slack, strict=True) if v > -ACTIVE_SLACK]
+        active = [n for n, v in zip(self.path_names, slack, strict=True) if v > -ACTIVE_SLACK]
         active += [n for n, v in zip(names, ineq, strict=True) if v > -ACTIVE_SLACK]
         violation = float(max(slack.max(), ineq.max()))
         if violation > self.config.tol:
@@ -392,14 +447,15 @@ class GaitOptimiser:
         Returns:
             (s of each refined peak, the largest row value there).
         """
-        grid = self.check_points
+        grid = self._check_grid(T)
+        s_max = self._s_max(T)
         padded = np.pad(rows, ((1, 1), (0, 0)), constant_values=-np.inf)
         is_max = np.isfinite(rows) & (rows >= padded[:-2]) & (rows >= padded[2:])
         idx, row = np.nonzero(is_max)
         if idx.size == 0:
             return [], np.zeros(0)
         h = grid[1] - grid[0]
-        lo, hi = np.clip(grid[idx] - h, 0.0, 1.0), np.clip(grid[idx] + h, 0.0, 1.0)
+        lo, hi = np.clip(grid[idx] - h, 0.0, s_max), np.clip(grid[idx] + h, 0.0, s_max)
         frac = np.linspace(0.0, 1.0, points)
         for _ in range(zooms):
             sub = lo[:, None] + (hi - lo)[:, None] * frac  # (candidates, points)
@@ -408,7 +464,7 @@ class GaitOptimiser:
             best = np.argmax(vals, axis=1)
             centre = sub[np.arange(idx.size), best]
             half = (hi - lo) / (points - 1)
-            lo, hi = np.clip(centre - half, 0.0, 1.0), np.clip(centre + half, 0.0, 1.0)
+            lo, hi = np.clip(centre - half, 0.0, s_max), np.clip(centre + half, 0.0, s_max)
         peaks = [float(x) for x in centre]
         return peaks, self.path_rows(C, T, np.array(peaks)).max(axis=1)
 
