@@ -219,15 +219,23 @@ def test_resuming_the_saved_walk_is_exactly_a_run_from_rest(setup, force, strate
     assert resumed.physical_violation == full.physical_violation
 
 
-def test_a_controller_that_used_proxsuite_refuses_to_be_snapshotted(setup):
-    """ProxSuite's warm start cannot be saved, so only a controller that never called it can be resumed."""
+def test_a_controller_that_used_proxsuite_continues_exactly_after_a_restore(setup):
+    """ProxSuite's warm start cannot be copied; the QP replays what reached it into fresh solvers instead."""
     biped, family = setup
+    rng = np.random.default_rng(3)
     ctrl = AdaptiveController(biped, family, "both")
-    assert ctrl.qp.pristine and ctrl.snapshot()
-    # x_ref = 0 violates x_1 <= -1: ProxSuite is called.
-    ctrl.qp.solve(np.zeros(2), np.tile([[1.0, 0.0]], (ctrl.qp.n_in, 1)), np.full(ctrl.qp.n_in, -1.0))
-    assert not ctrl.qp.pristine
-    with pytest.raises(ParameterError, match="snapshot"):
-        ctrl.snapshot()
-    with pytest.raises(ParameterError, match="restore"):
-        ctrl.restore(AdaptiveController(biped, family, "both").snapshot())
+    n_in = ctrl.qp.n_in
+    problems = []
+    for k in range(80):
+        C = rng.normal(size=(n_in, 2))
+        inside = rng.normal(size=2)  # feasible problems (ProxSuite solves them) and infeasible ones (relaxed)
+        d = C @ inside + rng.uniform(0.1, 1.0, n_in) if k % 2 else rng.normal(size=n_in) - 0.5
+        problems.append((inside + rng.normal(size=2) * 3.0, C, d))
+    first = [ctrl.qp.solve(*p) for p in problems[:40]]
+    assert not ctrl.qp.pristine and {r.status for r in first} == {QPStatus.SOLVED, QPStatus.RELAXED}
+    twin = AdaptiveController(biped, family, "both")
+    twin.restore(ctrl.snapshot())
+    for p in problems[40:]:
+        a, b = ctrl.qp.solve(*p), twin.qp.solve(*p)
+        assert a.status == b.status
+        np.testing.assert_array_equal(a.x, b.x)

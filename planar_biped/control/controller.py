@@ -134,25 +134,16 @@ class AdaptiveController:
                               np.zeros(NQ1 + 3))
 
     def snapshot(self) -> tuple:
-        """The controller's state, for ``sim.loop.run_until``.
-
-        Raises:
-            ParameterError: ProxSuite has already been called: its warm start and
-                preconditioner cannot be saved, so a restored controller would not repeat
-                this one exactly. A nominal walk never calls it (the regulation is feasible).
-        """
-        if self.qp is not None and not self.qp.pristine:
-            raise ParameterError("the QP (17) has been solved already: this controller cannot be "
-                                 "snapshotted exactly (snapshot during a nominal walk instead)")
+        """The controller's state, for ``sim.loop.run_until`` (the QP's included, ``AccelerationQP.snapshot``)."""
         return (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-                self._info)
+                self._info, None if self.qp is None else self.qp.snapshot())
 
     def restore(self, snapshot: tuple) -> None:
         """Continue from a ``snapshot()`` of a controller built with the same arguments."""
-        if self.qp is not None and not self.qp.pristine:
-            raise ParameterError("restore needs a controller whose QP has never been solved")
         (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-         self._info) = snapshot
+         self._info, qp) = snapshot
+        if self.qp is not None:
+            self.qp.restore(qp)
 
     @property
     def t(self) -> float:

@@ -5,6 +5,10 @@ min ||x - x_ref||^2  s.t.  C x <= d              (17), the rows C, d being (15)
 x are the free components of p_ddot, x_ref the regulation (16). ``AccelerationQP`` builds
 one ``proxsuite.proxqp.dense.QP`` and a slack twin once, then updates and warm-starts them
 every tick; every solution's status *and* finiteness is checked before it is used.
+
+ProxSuite's warm start cannot be saved (its solvers can be neither copied nor pickled
+safely), but it is deterministic: ``snapshot()`` records the problems that reached it and
+``restore()`` replays them into fresh solvers, which then continue bitwise as the originals.
 """
 
 from __future__ import annotations
@@ -64,28 +68,45 @@ class AccelerationQP:
     PRIMAL_TOL = 1e-7
     #: Weight of the regulation in the slack problem, small so violations dominate.
     SLACK_REG = 1e-6
+    #: Newton steps allowed to polish the least-violating solution (``_polish``); one suffices
+    #: when ProxSuite found the right violated rows.
+    POLISH_STEPS = 8
 
     def __init__(self, n: int, n_in: int):
         self.n, self.n_in = n, n_in
-        self.qp = proxqp.dense.QP(n, 0, n_in)
-        self._configure(self.qp)
-        self._first = True
+        self._build()
         m = n + n_in
-        self.slack = proxqp.dense.QP(m, 0, 2 * n_in)
-        self._configure(self.slack)
         self._H_slack = np.diag(np.concatenate([np.full(n, self.SLACK_REG), np.ones(n_in)]))
         self._C_slack = np.zeros((2 * n_in, m))
         self._C_slack[:n_in, n:] = -np.eye(n_in)
         self._C_slack[n_in:, n:] = -np.eye(n_in)
         self._d_slack = np.zeros(2 * n_in)
-        self._slack_first = True
         self._lower = np.full(n_in, -_INF)
         self._multipliers: np.ndarray | None = None
+
+    def _build(self) -> None:
+        """Fresh ProxSuite solvers, never called yet."""
+        self.qp = proxqp.dense.QP(self.n, 0, self.n_in)
+        self._configure(self.qp)
+        self.slack = proxqp.dense.QP(self.n + self.n_in, 0, 2 * self.n_in)
+        self._configure(self.slack)
+        self._first = self._slack_first = True
+        self._history: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
 
     @property
     def pristine(self) -> bool:
         """True while ProxSuite has never been called (every solve so far was an exact skip)."""
         return self._first and self._slack_first
+
+    def snapshot(self) -> tuple:
+        """What determines the solvers' next answers: the problems that reached ProxSuite so far."""
+        return tuple(self._history)
+
+    def restore(self, snapshot: tuple) -> None:
+        """Continue from a ``snapshot()``: fresh solvers, the recorded problems replayed into them."""
+        self._build()
+        for x_ref, C, d in snapshot:
+            self.solve(x_ref, C, d)
 
     def _configure(self, qp: proxqp.dense.QP) -> None:
         qp.settings.eps_abs = self.EPS
@@ -115,6 +136,7 @@ class AccelerationQP:
             self._multipliers = np.zeros(self.n_in)  # no row active
             return QPResult(x_ref.copy(), QPStatus.SOLVED, 0, 0.0)
         self._multipliers = None
+        self._history.append((x_ref.copy(), C.copy(), d.copy()))
         g = -x_ref
         if self._first:
             self.qp.init(np.eye(self.n), g, None, None, C, self._lower, d)
@@ -160,8 +182,50 @@ class AccelerationQP:
         res = self.slack.results
         converged = self._slack_usable()
         # Never a non-finite p_ddot: if both attempts failed, fall back to the regulation itself.
-        x = res.x[:n].copy() if converged else x_ref.copy()
+        x = self._polish(res.x[:n], x_ref, C, d) if converged else x_ref.copy()
         return QPResult(x, QPStatus.RELAXED, int(res.info.iter), float(np.max(C @ x - d, initial=0.0)), converged)
+
+    def _polish(self, x0: np.ndarray, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """The exact least-violating x near ProxSuite's answer ``x0``.
+
+        With the slacks eliminated the slack problem is min sum over violated rows of
+        (c_i x - d_i)^2 + eps |x - x_ref|^2, a strictly convex piecewise quadratic; on the
+        rows x0 violates it is one linear system. Newton steps on it, with every sum taken in
+        a fixed order, give an answer that depends only on (x_ref, C, d): ProxSuite's own
+        answers to the same problem differ at 1e-14 from one solver object to another (its
+        round-off follows memory alignment), which would make identical runs differ. Returns
+        ``x0`` if the violated rows do not settle (a row exactly on its bound).
+        """
+        n, eps = self.n, self.SLACK_REG
+        rows, bounds, ref = C.tolist(), d.tolist(), x_ref.tolist()
+
+        def violated(x: list[float]) -> list[int]:
+            return [i for i, (c, b) in enumerate(zip(rows, bounds, strict=True))
+                    if sum(c[j] * x[j] for j in range(n)) > b]
+
+        x = x0.tolist()
+        active = violated(x)
+        for _ in range(self.POLISH_STEPS):
+            H = [[eps if a == b else 0.0 for b in range(n)] for a in range(n)]
+            g = [eps * ref[a] for a in range(n)]
+            for i in active:
+                c = rows[i]
+                for a in range(n):
+                    g[a] += c[a] * bounds[i]
+                    for b in range(n):
+                        H[a][b] += c[a] * c[b]
+            if n == 1:
+                x = [g[0] / H[0][0]]
+            elif n == 2:
+                det = H[0][0] * H[1][1] - H[0][1] * H[1][0]
+                x = [(H[1][1] * g[0] - H[0][1] * g[1]) / det, (H[0][0] * g[1] - H[1][0] * g[0]) / det]
+            else:
+                return x0.copy()
+            now = violated(x)
+            if now == active:
+                return np.array(x)
+            active = now
+        return x0.copy()
 
     def _slack_usable(self) -> bool:
         res = self.slack.results
