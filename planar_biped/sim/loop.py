@@ -64,6 +64,9 @@ StopRule = Callable[[float, int], bool]
 #: Called after the controller has been told about a touchdown, with (touchdown, the relabelled
 #: state, touchdowns so far).
 TouchdownHook = Callable[[Touchdown, State, int], None]
+#: Called after every plant step with (t at its start [s], the torques held [N m], what the
+#: plant reported), before the stop rule: e.g. a verdict on what the simulated robot did.
+StepHook = Callable[[float, np.ndarray, PlantStep], None]
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,8 @@ class Resumable(Protocol):
 
 def simulate(biped: Biped, plant: Plant, controller: Controller, state: State, duration: float,
              pushes: Sequence[Push] = (), stop_on_fall: bool = False, stop: StopRule | None = None,
-             on_touchdown: TouchdownHook | None = None, resume: LoopState | None = None) -> SimLog:
+             on_touchdown: TouchdownHook | None = None, resume: LoopState | None = None,
+             on_step: StepHook | None = None) -> SimLog:
     """Run ``controller`` on ``plant`` from ``state`` until ``duration`` seconds.
 
     Args:
@@ -114,6 +118,7 @@ def simulate(biped: Biped, plant: Plant, controller: Controller, state: State, d
         on_touchdown: told about each touchdown after the controller.
         resume: continue from this point of an earlier run (``run_until``) instead of t = 0;
             plant and controller are restored from it, and the log starts there.
+        on_step: told about every plant step, before ``stop`` is asked.
 
     Raises:
         ParameterError: a non-positive duration.
@@ -122,7 +127,8 @@ def simulate(biped: Biped, plant: Plant, controller: Controller, state: State, d
         raise ParameterError(f"duration must be positive, got {duration}")
     log = _LogBuilder()
     at = _start(plant, controller, state, pushes, resume)
-    _loop(plant, controller, log, at, int(round(duration / plant.dt)), stop_on_fall, stop, on_touchdown, None)
+    _loop(plant, controller, log, at, int(round(duration / plant.dt)), stop_on_fall, stop, on_touchdown, None,
+          on_step)
     G, g = biped.constraint_rows(0.0)
     return log.build(at.state, G, g + VIOLATION_SLACK)
 
@@ -170,7 +176,8 @@ def _start(plant: Plant, controller: Controller, state: State, pushes: Sequence[
 
 
 def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_ticks: int, stop_on_fall: bool,
-          stop: StopRule | None, on_touchdown: TouchdownHook | None, pause: float | None) -> None:
+          stop: StopRule | None, on_touchdown: TouchdownHook | None, pause: float | None,
+          on_step: StepHook | None = None) -> None:
     """The periods from ``at`` to tick ``n_ticks``; with ``pause``, stop before the period containing it."""
     dt = plant.dt
     info = getattr(controller, "info", None)
@@ -183,6 +190,8 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         u = torque(t, current)
         step = plant.step(u, t_next)
         log.add(t, current, u, step, None if info is None else info())
+        if on_step is not None:
+            on_step(t, u, step)
         at.fallen = at.fallen or any(e.kind in FALL_KINDS for e in step.events)
         current = step.state
         if step.touchdown is not None:
@@ -213,6 +222,7 @@ class _LogBuilder:
 
     def __init__(self) -> None:
         self.infos: list[Any] = []
+        self.measured: list[Any] = []
         self.rows: dict[str, list] = {k: [] for k in ("t", "side", "x_sole", "q1", "dq1", "u", "wrench", "push")}
         self.events: list[Event] = []
 
@@ -226,6 +236,7 @@ class _LogBuilder:
         r["u"].append(u)
         r["wrench"].append(step.wrench)
         r["push"].append(step.push)
+        self.measured.append(step.plant)
         if info is not None:
             self.infos.append(info)
 
@@ -243,10 +254,12 @@ class _LogBuilder:
         events.sort(key=lambda e: e.t)  # stable: a violation at a tick precedes what the tick led to
         fields = getattr(self.infos[0], "_fields", ()) if self.infos else ()
         controller = {key: np.asarray([row[i] for row in self.infos]) for i, key in enumerate(fields)}
+        names = tuple(self.measured[0]) if self.measured else ()
+        plant = {key: np.asarray([row.get(key, np.nan) for row in self.measured]) for key in names}
         return SimLog(t=t, side=a["side"].astype(str), x_sole=a["x_sole"].astype(float),
                       q1=a["q1"].reshape(-1, NQ1), dq1=a["dq1"].reshape(-1, NQ1), u=u,
                       wrench=wrench, cop=cop, push=a["push"].reshape(-1, 2), violation=violation,
-                      events=events, controller=controller, final=final)
+                      events=events, controller=controller, final=final, plant=plant)
 
 
 class Simulator:

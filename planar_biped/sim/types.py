@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -89,7 +90,8 @@ class Event:
 
     Attributes:
         t: when [s].
-        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff' or 'violation'.
+        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff', 'violation', or 'landing' (a
+            compliant engine's soft impact has settled: its measured impulse, slide, duration).
         info: details, by kind (e.g. 'why' for a fall).
     """
 
@@ -121,6 +123,10 @@ class Touchdown:
     energy_loss: float = float("nan")
 
 
+#: No per-tick measurements of a plant's own (the built-in plant has none).
+NO_MEASUREMENTS: Mapping[str, Any] = MappingProxyType({})
+
+
 @dataclass(frozen=True)
 class PlantStep:
     """What a plant reports after holding torques over (part of) one control period.
@@ -133,6 +139,10 @@ class PlantStep:
         push: the external force (fx, fz) [N] acting at the start of the interval.
         touchdown: the touchdown that ended the interval early, if any.
         events: falls, scuffs, invalid impacts detected during the interval.
+        plant: what this plant measures beyond the state, by name (e.g. the stance foot's
+            pitch and slip on a compliant engine), numbers or arrays of a fixed shape, at the
+            start of the interval as ``wrench``; the same names every step. The closed loop
+            logs them per tick in ``SimLog.plant``.
     """
 
     t: float
@@ -141,6 +151,7 @@ class PlantStep:
     push: np.ndarray
     touchdown: Touchdown | None = None
     events: tuple[Event, ...] = ()
+    plant: Mapping[str, Any] = field(default_factory=lambda: NO_MEASUREMENTS)
 
 
 @dataclass
@@ -160,6 +171,10 @@ class SimLog:
         events: touchdowns, falls, scuffs, violations, in time order.
         controller: per-tick values the controller reports through ``info()``, by field name.
         final: the state at the end of the run.
+        plant: per-tick measurements the plant reports (``PlantStep.plant``), by name, at t
+            as the other rows; empty for the built-in plant. A plant that reports
+            ``configuration`` (the trunk-rooted full model's, e.g. MuJoCo's true pose with
+            its tilted feet) is played back in it.
     """
 
     t: np.ndarray
@@ -175,6 +190,7 @@ class SimLog:
     events: list[Event]
     controller: dict[str, np.ndarray]
     final: State
+    plant: dict[str, np.ndarray] = field(default_factory=dict)
 
     def touchdowns(self) -> list[Event]:
         """The touchdown events, in order."""

@@ -61,7 +61,9 @@ def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, p
     """Resample ``log`` to ``fps`` frames per wall-clock second, played ``speed`` times real time.
 
     The full model's configuration is continuous across impacts (only velocities jump and
-    the legs swap roles), so it is interpolated linearly between log rows; the stance side,
+    the legs swap roles), so it is interpolated linearly between log rows: the plant's own
+    (``SimLog.plant['configuration']``) where it reports one, else the single-support pose
+    of each row with the stance foot flat on the floor; the stance side,
     sole, CoP and push are held from the last row at or before each frame (an impact adds a
     row at the impact instant, which then wins).
 
@@ -100,6 +102,9 @@ def resample(biped: Biped, log: SimLog, fps: float = 60.0, speed: float = 1.0, p
         rows_push = np.vstack([log.push, np.zeros(2)])
     n_rows = len(rows_t)
     q_rows = np.array([biped.full_state(s, x, q1)[0] for s, x, q1 in zip(rows_side, rows_x, rows_q1, strict=True)])
+    measured = log.plant.get("configuration")
+    if measured is not None:  # the plant's own pose (e.g. MuJoCo's, feet tilted as they were)
+        q_rows[: len(measured)] = measured
     duration = float(rows_t[-1] - rows_t[0])
     # The last frame is the last row (clipped there: its interval may be shorter than the others).
     n_frames = int(np.ceil(duration / speed * fps - 1e-9)) + 1
