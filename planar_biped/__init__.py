@@ -11,7 +11,7 @@ the order data flows::
     model/        URDF -> Pinocchio; stance models (7)-(8); rows (9)-(11); impact (6)
     reference/    gaits (section 4.2), the family q1d(p) (12): evaluate, fit, save, load
     control/      computed torque (13)-(14), regulation (16), the QP (17)
-    sim/          the Plant seam, the built-in rigid plant, the closed loop and its log
+    sim/          the Plant seam, the built-in rigid plant, MuJoCo's, the closed loop and its log
     experiments/  walk, push, hole protocols; verdicts; sweeps
     viz/          meshcat playback, figures
 
@@ -32,7 +32,8 @@ __version__ = "0.1.0"
 _EXPORTS = {
     # configuration and errors
     "Config": "config", "ContactConfig": "config", "GaitConfig": "config", "ControlConfig": "config",
-    "SimConfig": "config", "PushProtocol": "config", "DEFAULT": "config",
+    "SimConfig": "config", "PushProtocol": "config", "MuJoCoConfig": "config", "PhysicalVerdict": "config",
+    "DEFAULT": "config",
     "PlanarBipedError": "errors", "RobotModelError": "errors", "StateError": "errors",
     "ParameterError": "errors", "FamilyError": "errors", "OptimisationError": "errors",
     # the robot
@@ -50,12 +51,13 @@ _EXPORTS = {
     # simulation
     "Plant": "sim", "PlantStep": "sim", "RigidPlant": "sim", "Simulator": "sim", "simulate": "sim",
     "Controller": "sim", "ConstantTorque": "sim", "Push": "sim", "Event": "sim", "Touchdown": "sim",
-    "SimLog": "sim",
+    "SimLog": "sim", "MuJoCoPlant": "sim.mujoco",
     # experiments
     "load_setup": "experiments", "steady_walk": "experiments", "push_run": "experiments",
     "pushes_run": "experiments", "push_sweep": "experiments", "hole_run": "experiments",
     "run_closed_loop": "experiments", "WalkResult": "experiments", "PushResult": "experiments",
     "HoleResult": "experiments", "MaxPush": "experiments", "PAPER_MAX_PUSH": "experiments",
+    "VERDICTS": "experiments", "PLANTS": "experiments", "make_plant": "experiments",
 }
 
 __all__ = [
@@ -79,9 +81,13 @@ __all__ = [
     "HoleResult",
     "ImpactResult",
     "MaxPush",
+    "MuJoCoConfig",
+    "MuJoCoPlant",
     "OptimisationError",
     "PAPER_MAX_PUSH",
+    "PLANTS",
     "ParameterError",
+    "PhysicalVerdict",
     "PlanarBipedError",
     "Plant",
     "PlantStep",
@@ -104,12 +110,14 @@ __all__ = [
     "StateError",
     "TickInfo",
     "Touchdown",
+    "VERDICTS",
     "WalkResult",
     "build_family",
     "hole_run",
     "impact",
     "load_family",
     "load_setup",
+    "make_plant",
     "optimize_family",
     "optimize_fixed",
     "optimize_preferred",
@@ -136,7 +144,17 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
-    from .config import DEFAULT, Config, ContactConfig, ControlConfig, GaitConfig, PushProtocol, SimConfig
+    from .config import (
+        DEFAULT,
+        Config,
+        ContactConfig,
+        ControlConfig,
+        GaitConfig,
+        MuJoCoConfig,
+        PhysicalVerdict,
+        PushProtocol,
+        SimConfig,
+    )
     from .control import STRATEGIES, AccelerationQP, AdaptiveController, QPResult, QPStatus, TickInfo
     from .errors import (
         FamilyError,
@@ -148,12 +166,15 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
     )
     from .experiments import (
         PAPER_MAX_PUSH,
+        PLANTS,
+        VERDICTS,
         HoleResult,
         MaxPush,
         PushResult,
         WalkResult,
         hole_run,
         load_setup,
+        make_plant,
         push_run,
         push_sweep,
         pushes_run,
@@ -179,3 +200,4 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
         Touchdown,
         simulate,
     )
+    from .sim.mujoco import MuJoCoPlant

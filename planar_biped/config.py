@@ -44,6 +44,10 @@ class GaitConfig:
         touchdown_speed_cap: Optional cap on the landing foot's horizontal speed [m/s].
         cost_per_metre: Use int(sum u^2) / L instead of int(sum u^2) (an option, off).
         tol: IPOPT tolerance and the dense-check tolerance on violations [-].
+        impulse_friction_margin: The landing impulse must satisfy
+            |Lambda_x| <= (mu - impulse_friction_margin) Lambda_z [-]. At 0 (the paper's
+            constraint) the preferred gait lands with its impulse on the friction cone's edge,
+            where a rigid and a compliant contact disagree most; a margin moves it inside.
     """
 
     speed: float = 1.0
@@ -56,6 +60,7 @@ class GaitConfig:
     touchdown_speed_cap: float | None = None
     cost_per_metre: bool = False
     tol: float = 1e-8
+    impulse_friction_margin: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -133,6 +138,90 @@ class PushProtocol:
 
 
 @dataclass(frozen=True)
+class MuJoCoConfig:
+    """MuJoCo as an independent physics engine (``sim.mujoco.MuJoCoPlant``, ``docs/engines.md``).
+
+    The robot itself (masses, lengths, feet, torque bounds) still comes from the URDF; these
+    are the settings an engine with a compliant contact needs and the rigid plant does not.
+
+    Attributes:
+        timestep: MuJoCo's physics step [s]; ``SimConfig.dt`` must be a whole multiple of it.
+            0.1 ms (ten per 1 kHz tick): the outcomes of walks and pushes agree with 0.05 ms,
+            while at 0.2-0.5 ms a foot rocking on its toe chatters and slides and pure
+            tracking falls within 20 steps.
+        solref: Contact softness (time constant [s], damping ratio [-]) of the foot-floor
+            contact. 2 ms critically damped is about the stiffest MuJoCo integrates stably at
+            this timestep (its guideline: time constant >= 2 timesteps); the sole sinks
+            about 0.1 mm under the robot's weight.
+        solimp: MuJoCo's impedance curve (dmin, dmax, width [m], midpoint, power) [-]; the default.
+        integrator: 'implicitfast' (velocity-dependent forces integrated implicitly; stable
+            through the 10 kN landing peaks), 'implicit', 'euler' or 'rk4'.
+        cone: Friction cone, 'elliptic' (exact |f_t| <= mu f_n in the plane) or 'pyramidal'.
+        foot_mass: Mass of each foot [kg], at its ankle. The model's feet are massless, which
+            MuJoCo refuses; 0.05 kg (0.1 % of the robot, the mass matrix 0.25 % off) is the
+            lightest whose push outcomes agree with 0.1 kg: at 0.02 kg a loaded foot chatters
+            and slides 3-5 cm.
+        foot_width: Extent of the foot boxes across the plane [m]; it does not enter the
+            planar dynamics (the contact points' moments about x act on no degree of freedom).
+        start_depth: The stance sole starts this far inside the floor [m]: MuJoCo does not
+            count a contact at distance 0.
+        swing_ankle_omega: Natural frequency of the servo that holds the swing foot flat
+            [rad/s] (critically damped; gains scaled by the foot's own inertia). Fast against
+            the gait, 10 x below the explicit stability limit 2 / timestep.
+        touchdown_force: Normal force on the swing foot above which it has landed [N]; a
+            lighter graze is not a touchdown.
+        velocity_estimate: What the controller is told the joint rates are (``docs/engines.md``):
+            'projection' (the measured velocities projected, in the kinetic-energy metric,
+            onto the controller's model, stance ankle still: the impact law (6) applied
+            continuously), 'impact_law' (the impact law's post-impact velocity held from first
+            contact until the landing sole has settled), or 'raw' (the measured joint rates).
+        settle_speed: 'impact_law' holds its estimate until the landing sole moves slower
+            than this [m/s] ...
+        settle_time: ... or for at most this long [s].
+    """
+
+    timestep: float = 1e-4
+    solref: tuple[float, float] = (0.002, 1.0)
+    solimp: tuple[float, float, float, float, float] = (0.9, 0.95, 0.001, 0.5, 2.0)
+    integrator: str = "implicitfast"
+    cone: str = "elliptic"
+    foot_mass: float = 0.05
+    foot_width: float = 0.07
+    start_depth: float = 1e-5
+    swing_ankle_omega: float = 200.0
+    touchdown_force: float = 20.0
+    velocity_estimate: str = "projection"
+    settle_speed: float = 0.05
+    settle_time: float = 0.01
+
+
+@dataclass(frozen=True)
+class PhysicalVerdict:
+    """Thresholds of the *physical* push verdict (``experiments.verdict``, ``docs/protocols.md``).
+
+    The commanded verdict (the paper's) judges what the controller commands; this one judges
+    what the simulated robot does. On an engine that measures the stance foot (MuJoCo) the
+    foot must neither tip nor slip beyond these; on the rigid plant, whose foot is glued
+    flat, the simulated torques and wrench must comply with (11) instead.
+
+    Attributes:
+        foot_tilt: Largest |pitch| of the stance foot [rad] (11.5 deg: the heel or toe 4.4 cm
+            off the floor, the foot on its edge). On MuJoCo, walking peaks at 0.04 rad,
+            recovered pushes at 0.12 rad, and a foot that tips over passes 0.5 rad.
+        slip: Largest horizontal slide of the stance foot since it landed [m]. On MuJoCo,
+            walking slides up to 4.5 mm (2.2 mm of it at landing), recovered pushes up to 22 mm.
+        trunk_pitch: Largest |trunk pitch| from upright [rad] (60 deg): beyond it the robot falls.
+        step_gap: Longest time without a touchdown, from the push's end on, in units of T* [-]:
+            the steps must keep coming.
+    """
+
+    foot_tilt: float = 0.2
+    slip: float = 0.03
+    trunk_pitch: float = 1.0471975511965976
+    step_gap: float = 2.0
+
+
+@dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them."""
 
@@ -141,6 +230,8 @@ class Config:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
+    mujoco: MuJoCoConfig = field(default_factory=MuJoCoConfig)
+    physical: PhysicalVerdict = field(default_factory=PhysicalVerdict)
 
 
 DEFAULT = Config()

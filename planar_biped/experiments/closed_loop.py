@@ -22,7 +22,7 @@ from ..errors import ParameterError
 from ..model.biped import Biped
 from ..model.state import State
 from ..reference.protocol import ReferenceFamily
-from ..sim.loop import Controller, LoopState, StopRule, run_until, simulate
+from ..sim.loop import Controller, LoopState, StepHook, StopRule, run_until, simulate
 from ..sim.plant import Plant
 from ..sim.rigid import RigidPlant
 from ..sim.types import Push, SimLog, Touchdown
@@ -44,8 +44,22 @@ def rigid_plant(biped: Biped, config: Config) -> RigidPlant:
     return RigidPlant(biped, config.sim)
 
 
+def mujoco_plant(biped: Biped, config: Config) -> Plant:
+    """MuJoCo (``sim.mujoco.MuJoCoPlant``) at ``config.mujoco`` and ``config.sim``; imports ``mujoco`` only now."""
+    from ..sim.mujoco import MuJoCoPlant
+
+    return MuJoCoPlant(biped, config.mujoco, config.sim)
+
+
 #: Plants by engine name.
-PLANTS: dict[str, PlantFactory] = {"rigid": rigid_plant}
+PLANTS: dict[str, PlantFactory] = {"rigid": rigid_plant, "mujoco": mujoco_plant}
+
+
+def check_engine(engine: str) -> str:
+    """Return ``engine`` if it is one of ``PLANTS``, else raise ``ParameterError``."""
+    if engine not in PLANTS:
+        raise ParameterError(f"unknown engine {engine!r}: choose one of {', '.join(PLANTS)}")
+    return engine
 
 
 def make_plant(engine: str, biped: Biped, config: Config) -> Plant:
@@ -54,9 +68,7 @@ def make_plant(engine: str, biped: Biped, config: Config) -> Plant:
     Raises:
         ParameterError: an unknown engine.
     """
-    if engine not in PLANTS:
-        raise ParameterError(f"unknown engine {engine!r}: choose one of {', '.join(PLANTS)}")
-    return PLANTS[engine](biped, config)
+    return PLANTS[check_engine(engine)](biped, config)
 
 
 @dataclass
@@ -78,7 +90,8 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
                     pushes: Sequence[Push] = (), stop: Callable[[Controller, float, int], bool] | None = None,
                     on_touchdown: Callable[[Controller, Touchdown, int], None] | None = None,
                     stop_on_fall: bool = False, controller_factory: ControllerFactory | None = None,
-                    plant: Plant | None = None, resume: LoopState | None = None) -> Run:
+                    plant: Plant | None = None, resume: LoopState | None = None,
+                    on_step: StepHook | None = None) -> Run:
     """Walk from the preferred gait's initial state under ``strategy`` for at most ``duration`` [s].
 
     Args:
@@ -96,6 +109,7 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
         plant: the physics engine (default the built-in ``RigidPlant``).
         resume: continue from a point of the nominal walk saved by ``walk_until`` (same
             strategy, settings and engine) instead of walking there again.
+        on_step: told about every plant step (``sim.loop.StepHook``), e.g. a physical verdict.
 
     Returns:
         The log, the controller in its final state and the touchdowns.
@@ -111,7 +125,8 @@ def run_closed_loop(biped: Biped, family: ReferenceFamily, strategy: str, config
 
     stop_rule: StopRule | None = (lambda t, n: stop(controller, t, n)) if stop else None
     log = simulate(biped, plant, controller, initial_state(family), duration, pushes,
-                   stop_on_fall=stop_on_fall, stop=stop_rule, on_touchdown=touched, resume=resume)
+                   stop_on_fall=stop_on_fall, stop=stop_rule, on_touchdown=touched, resume=resume,
+                   on_step=on_step)
     return Run(log, controller, touchdowns)
 
 
