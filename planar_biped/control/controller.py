@@ -232,7 +232,11 @@ class AdaptiveController:
             h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
         hh = 0.5 * h * h
         dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
-        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
+        p1m = p1 + h * dp1 + hh * ddp1
+        lo, hi = self.config.p1_domain
+        if not lo <= p1m <= hi:  # only after a relaxed QP let p1 run into its domain's edge
+            p1m = min(max(p1m, lo), hi)
+        qd, J, n = self.family.evaluate((p1m, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
         # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
         qs, vs = self._q[side], self._v[side]
         sje, sce, qs[3:], vs[3:] = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,

@@ -25,7 +25,7 @@ from ..sim.types import Push, SimLog
 from .analysis import commanded_violation, simulated_violation
 from .closed_loop import ControllerFactory, run_closed_loop
 from .setup import load_setup
-from .verdict import PushMonitor
+from .verdict import PhysicalMonitor, PushMonitor, check_verdict
 
 #: Named push directions and their angle from forward [deg] (counter-clockwise seen from -y).
 DIRECTIONS = {"forward": 0.0, "backward": 180.0}
@@ -39,7 +39,7 @@ class PushResult:
         force: push magnitude [N] (of the first push); impulse = force * duration [N s].
         strategy: the strategy used.
         direction: 'forward', 'backward', or the push's angle from forward [deg].
-        recovered: the commanded verdict.
+        recovered: the verdict (``verdict``).
         reason: why not, or 'recovered'.
         steps_after_push: touchdowns after the (last) push ended.
         p1_final, pace_final: p1 [m] and p2_dot at the end.
@@ -48,6 +48,9 @@ class PushResult:
         duration: push duration [s].
         pushes: every push of the run.
         log: the simulation log (None unless kept).
+        verdict: which verdict ``recovered`` is (``verdict.VERDICTS``).
+        foot_tilt: largest |pitch| of the stance foot [rad] (NaN on a plant whose foot is glued flat).
+        slip: largest |slide| of the stance foot since it landed [m] (NaN likewise).
     """
 
     force: float
@@ -63,6 +66,9 @@ class PushResult:
     duration: float
     pushes: tuple[Push, ...] = ()
     log: SimLog | None = field(default=None, repr=False)
+    verdict: str = "commanded"
+    foot_tilt: float = float("nan")
+    slip: float = float("nan")
 
     @property
     def impulse(self) -> float:
@@ -93,9 +99,11 @@ def direction_angle(direction: str | float) -> float:
     return float(direction)
 
 
-def check_push_args(force: float, direction: str | float, phase: float, duration: float, strategy: str) -> None:
-    """Raise ``ParameterError`` on a non-physical push or an unknown strategy."""
+def check_push_args(force: float, direction: str | float, phase: float, duration: float, strategy: str,
+                    verdict: str = "commanded") -> None:
+    """Raise ``ParameterError`` on a non-physical push, an unknown strategy or an unknown verdict."""
     check_strategy(strategy)
+    check_verdict(verdict)
     for name, value in (("push force", force), ("push phase", phase), ("push duration", duration)):
         check_number(name, value)
     if not (np.isfinite(force) and force >= 0):
@@ -128,7 +136,7 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
              duration: float | None = None, config: Config = DEFAULT, biped: Biped | None = None,
              family: ReferenceFamily | None = None, keep_log: bool = True,
              controller_factory: ControllerFactory | None = None, plant: Plant | None = None,
-             start: LoopState | None = None) -> PushResult:
+             start: LoopState | None = None, verdict: str = "commanded") -> PushResult:
     """One push during the walk, by the protocol, and its verdict.
 
     Args:
@@ -145,18 +153,19 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
         plant: the physics engine (default: the built-in rigid plant).
         start: the nominal walk saved at the push's start (``closed_loop.walk_until``), to
             resume from instead of walking there again; the log then starts there.
+        verdict: 'commanded' (the paper's) or 'physical' (``verdict.VERDICTS``).
 
     Raises:
-        ParameterError: a non-physical push or an unknown strategy.
+        ParameterError: a non-physical push, an unknown strategy or an unknown verdict.
     """
     proto = config.push
     phase = proto.phase if phase is None else phase
     duration = proto.duration if duration is None else duration
-    check_push_args(force, direction, phase, duration, strategy)
+    check_push_args(force, direction, phase, duration, strategy, verdict)
     if biped is None or family is None:
         biped, family = load_setup(config=config)
     push = protocol_push(force, family.T_star, direction, phase, duration, config)
-    result = pushes_run([push], strategy, config, biped, family, keep_log, controller_factory, plant, start)
+    result = pushes_run([push], strategy, config, biped, family, keep_log, controller_factory, plant, start, verdict)
     result.direction = direction
     return result
 
@@ -164,7 +173,7 @@ def push_run(force: float, strategy: str = "both", direction: str | float = "for
 def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = DEFAULT, biped: Biped | None = None,
                family: ReferenceFamily | None = None, keep_log: bool = True,
                controller_factory: ControllerFactory | None = None, plant: Plant | None = None,
-               start: LoopState | None = None) -> PushResult:
+               start: LoopState | None = None, verdict: str = "commanded") -> PushResult:
     """Any pushes during the walk, and the verdict once the last one has ended.
 
     Args:
@@ -178,11 +187,13 @@ def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = 
         plant: the physics engine (default: the built-in rigid plant).
         start: resume from this point of the nominal walk (``closed_loop.walk_until``),
             which must lie before the first push starts.
+        verdict: 'commanded' (the paper's) or 'physical' (``verdict.VERDICTS``).
 
     Raises:
-        ParameterError: no push, an unknown strategy, or a start after the first push.
+        ParameterError: no push, an unknown strategy or verdict, or a start after the first push.
     """
     check_strategy(strategy)
+    check_verdict(verdict)
     if not pushes:
         raise ParameterError("pushes_run needs at least one Push")
     if biped is None or family is None:
@@ -191,11 +202,13 @@ def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = 
         raise ParameterError(f"the walk to resume from is at t = {start.t:.4f} s, after the first push starts")
     proto = config.push
     end = max(p.end for p in pushes)
-    monitor = PushMonitor(biped, family.p1_star, proto, end)
+    monitor = (PushMonitor(biped, family.p1_star, proto, end) if verdict == "commanded" else
+               PhysicalMonitor(biped, family.p1_star, family.T_star, proto, config.physical, end))
     horizon = end + (proto.max_steps_after + 1) * 2.0 * family.T_star
     run = run_closed_loop(biped, family, strategy, config, horizon, pushes=pushes, stop=monitor.stop,
                           on_touchdown=monitor.on_touchdown, stop_on_fall=True,
-                          controller_factory=controller_factory, plant=plant, resume=start)
+                          controller_factory=controller_factory, plant=plant, resume=start,
+                          on_step=monitor.on_step)
     log, ctrl = run.log, run.controller
     reason = monitor.reason
     fell = log.fell()
@@ -211,4 +224,11 @@ def pushes_run(pushes: Sequence[Push], strategy: str = "both", config: Config = 
                       p1_final=float(ctrl.p[0]), pace_final=float(ctrl.dp[1]),  # type: ignore[attr-defined]
                       commanded_violation=float(np.max(commanded_violation(log, biped))),
                       physical_violation=simulated_violation(log, biped), duration=first.duration,
-                      pushes=tuple(pushes), log=log if keep_log else None)
+                      pushes=tuple(pushes), log=log if keep_log else None, verdict=verdict,
+                      foot_tilt=_largest(log, "foot_pitch"), slip=_largest(log, "slip"))
+
+
+def _largest(log: SimLog, name: str) -> float:
+    """Max |log.plant[name]|, NaN when the plant does not measure it."""
+    values = log.plant.get(name)
+    return float(np.max(np.abs(values))) if values is not None and len(values) else float("nan")

@@ -21,7 +21,7 @@ from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
 from ..robots import BIPED7_FAMILY, BIPED7_URDF
 from ..sim.loop import LoopState
-from .closed_loop import make_plant, walk_until
+from .closed_loop import check_engine, make_plant, walk_until
 from .push import check_push_args, protocol_push, push_run
 from .setup import load_setup
 
@@ -44,6 +44,7 @@ class TrialSpec:
         config: every setting.
         urdf, family_path: the robot and its family, loaded once per worker.
         engine: the plant's name (``closed_loop.PLANTS``).
+        verdict: 'commanded' or 'physical' (``verdict.VERDICTS``).
     """
 
     force: float
@@ -55,6 +56,7 @@ class TrialSpec:
     urdf: str
     family_path: str
     engine: str = "rigid"
+    verdict: str = "commanded"
 
 
 class Trial(NamedTuple):
@@ -62,15 +64,19 @@ class Trial(NamedTuple):
 
     Attributes:
         force: push magnitude [N].
-        recovered: the commanded verdict (``docs/protocols.md``).
+        recovered: the verdict of the trial's spec (``docs/protocols.md``).
         reason: why not, or 'recovered'.
         physical_violation: worst violation of (11) by the simulated wrench, push included [N or N m].
+        foot_tilt: largest |pitch| of the stance foot [rad] (NaN on the rigid plant).
+        slip: largest |slide| of the stance foot [m] (NaN on the rigid plant).
     """
 
     force: float
     recovered: bool
     reason: str
     physical_violation: float
+    foot_tilt: float = float("nan")
+    slip: float = float("nan")
 
 
 def run_trial(spec: TrialSpec) -> Trial:
@@ -83,8 +89,9 @@ def run_trial(spec: TrialSpec) -> Trial:
     biped, family = load_setup(spec.urdf, spec.family_path, spec.config)
     start = walk_to_push(spec.urdf, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
-                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start)
-    return Trial(res.force, res.recovered, res.reason, res.physical_violation)
+                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start,
+                   verdict=spec.verdict)
+    return Trial(res.force, res.recovered, res.reason, res.physical_violation, res.foot_tilt, res.slip)
 
 
 @lru_cache(maxsize=64)
@@ -118,9 +125,24 @@ class MaxPush:
     trials: list[Trial]
 
     @property
+    def at_max(self) -> Trial | None:
+        """The trial at the maximum push (None when even the first grid force failed)."""
+        return next((t for t in self.trials if t.force == self.max_push_N), None)
+
+    @property
     def physical_violation(self) -> float:
-        """The physical check at the maximum push: how far the simulated wrench left (11)."""
-        return next(t.physical_violation for t in self.trials if t.force == self.max_push_N)
+        """The physical check at the maximum push: how far the simulated wrench left (11) (NaN without one)."""
+        return float("nan") if self.at_max is None else self.at_max.physical_violation
+
+    @property
+    def foot_tilt(self) -> float:
+        """The stance foot's largest |pitch| at the maximum push [rad] (NaN on the rigid plant)."""
+        return float("nan") if self.at_max is None else self.at_max.foot_tilt
+
+    @property
+    def slip(self) -> float:
+        """The stance foot's largest slide at the maximum push [m] (NaN on the rigid plant)."""
+        return float("nan") if self.at_max is None else self.at_max.slip
 
 
 #: The search as a coroutine: yields lists of forces [N], receives their trials, returns
@@ -198,7 +220,7 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
                phase: float | None = None, duration: float | None = None, executor: Executor | None = None,
                workers: int = 1, config: Config = DEFAULT, urdf: str | Path = BIPED7_URDF,
                family_path: str | Path = BIPED7_FAMILY, progress: Callable[[int], None] | None = None,
-               lookahead: int = 2, engine: str = "rigid") -> dict[str, MaxPush]:
+               lookahead: int = 2, engine: str = "rigid", verdict: str = "commanded") -> dict[str, MaxPush]:
     """Maximum recoverable push per strategy, by the protocol of ``docs/protocols.md``.
 
     Trials of all strategies are interleaved and submitted to ``executor`` (any
@@ -218,18 +240,20 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
         progress: called with the number of trials finished, after each batch.
         lookahead: grid forces tried above the first failure to detect non-monotone results.
         engine: the plant (``closed_loop.PLANTS``).
+        verdict: 'commanded' (the paper's) or 'physical' (``verdict.VERDICTS``).
 
     Returns:
         The ``MaxPush`` result of each strategy.
 
     Raises:
-        ParameterError: an unknown strategy or a non-physical push.
+        ParameterError: an unknown strategy, engine or verdict, or a non-physical push.
     """
     strategies = [check_strategy(s) for s in strategies]
     phase = config.push.phase if phase is None else phase
     duration = config.push.duration if duration is None else duration
-    check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none")
-    spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(urdf), str(family_path), engine)
+    check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none", verdict)
+    check_engine(engine)
+    spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(urdf), str(family_path), engine, verdict)
     searches = _Searches(strategies, spec, config, max(1, workers), lookahead)
     finished = 0
 

@@ -51,7 +51,8 @@ def steady_walk(n_steps: int = 20, strategy: str = "both", config: Config = DEFA
     check_strategy(strategy)
     if biped is None or family is None:
         biped, family = load_setup(config=config)
-    duration = (n_steps + 0.5) * family.T_star
+    # A backstop only (the run stops at the n-th touchdown): room for a walk slower than T* a step.
+    duration = 2.0 * (n_steps + 0.5) * family.T_star
     run = run_closed_loop(biped, family, strategy, config, duration, stop=lambda c, t, n: n >= n_steps,
                           controller_factory=controller_factory, plant=plant)
     log = run.log
