@@ -8,8 +8,9 @@ over (p1, p2), the p1-interpolations).
 
 from __future__ import annotations
 
-import argparse  # noqa: E402
+import argparse
 import time  # noqa: E402
+from dataclasses import replace  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402
 
@@ -28,10 +29,14 @@ def main(argv: list[str] | None = None) -> int:
     cli.add_json_option(parser, "a machine-readable report")
     parser.add_argument("--figures", type=cli.optional_output_dir, default="figures",
                         help="directory for figures 4-6 (default: %(default)s); '' to skip")
+    parser.add_argument("--impulse-friction-margin", type=cli.number("float", 0.0),
+                        default=DEFAULT.gait.impulse_friction_margin, metavar="M",
+                        help="keep the landing impulse this far inside the friction cone, |Lx| <= (mu - M) Lz "
+                             "(GaitConfig.impulse_friction_margin) [-]")
     args = parser.parse_args(argv)
     figures = args.figures
 
-    config = DEFAULT.gait
+    config = replace(DEFAULT.gait, impulse_friction_margin=args.impulse_friction_margin)
     biped = Biped()
     t0 = time.perf_counter()
     with tqdm(total=1 + len(config.step_lengths), desc="optimal gaits", unit="gait") as bar:

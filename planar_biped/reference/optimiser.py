@@ -68,6 +68,9 @@ class GaitOptimiser:
         if config.n_nodes < 3 or config.check_factor < 1:
             raise ParameterError(f"n_nodes ({config.n_nodes}) must be >= 3 and check_factor "
                                  f"({config.check_factor}) >= 1")
+        if not 0.0 <= config.impulse_friction_margin < biped.contact.mu:
+            raise ParameterError(f"impulse_friction_margin ({config.impulse_friction_margin}) must be in "
+                                 f"[0, mu = {biped.contact.mu})")
         self.biped = biped
         self.config = config
         self.stance = biped.stance["left"]  # the legs are identical: one side serves both
@@ -139,11 +142,11 @@ class GaitOptimiser:
         nb = self.fun.nb
         v_minus = ca.vertcat(ca.SX.zeros(nb), ca.DM(STANCE_SIGN) * dq_end)  # stance foot was still
         lift = J_lift @ vplus
-        mu = self.biped.contact.mu
+        mu = self.biped.contact.mu - cfg.impulse_friction_margin
         ineq = [vel_end[1],  # the swing foot lands moving down
                 -lift[1],  # the old stance foot lifts off
                 -Lam[1],  # the impulse pushes
-                Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]]  # and lies in the friction cone
+                Lam[0] - mu * Lam[1], -Lam[0] - mu * Lam[1]]  # and lies in the friction cone (with a margin)
         if cfg.touchdown_speed_cap is not None:
             ineq += [vel_end[0] - cfg.touchdown_speed_cap, -vel_end[0] - cfg.touchdown_speed_cap]
         eq = ca.vertcat(
