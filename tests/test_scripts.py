@@ -20,7 +20,7 @@ def run(script: str, *args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("script", ["optimize_gaits.py", "push_sweep.py", "avoid_hole.py", "play.py",
-                                    "make_figures.py", "bench.py"])
+                                    "make_figures.py", "bench.py", "compare_engines.py"])
 def test_every_script_has_help(script):
     out = run(script, "--help")
     assert out.returncode == 0, out.stderr
@@ -32,6 +32,10 @@ def test_every_script_has_help(script):
     ("push_sweep.py", ["--duration", "-1"], "duration"),
     ("avoid_hole.py", ["--delta", "0.5"], "outside the family's domain"),
     ("play.py", ["--run", "push", "--force", "-5", "--json", "x.json"], "--force"),
+    ("push_sweep.py", ["--engine", "bullet"], "--engine"),
+    ("push_sweep.py", ["--verdict", "gut"], "--verdict"),
+    ("play.py", ["--run", "collapse", "--engine", "mujoco", "--json", "x.json"], "built-in plant only"),
+    ("compare_engines.py", ["--steps", "0"], "--steps"),
 ])
 def test_bad_input_is_one_clear_line(script, args, message):
     out = run(script, *args)
@@ -46,7 +50,7 @@ OUTPUTS = [
     ("play.py", "--html", []), ("play.py", "--json", []), ("make_figures.py", "--out", []),
     ("make_figures.py", "--json", []), ("optimize_gaits.py", "--out", []), ("optimize_gaits.py", "--json", []),
     ("optimize_gaits.py", "--figures", []), ("bench.py", "--json", []), ("viewer_png.py", "--out", []),
-    ("viewer_png.py", "--json", []),
+    ("viewer_png.py", "--json", []), ("compare_engines.py", "--json", []),
 ]
 
 
@@ -80,3 +84,30 @@ def test_play_writes_a_json_summary(tmp_path):
     _, family = load_setup()
     # (to a few µm: the 1 kHz tracking error of ~3e-6 rad moves the landing foot by that much).
     assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
+
+
+def test_compare_engines_writes_the_keys_it_promises(tmp_path):
+    """A short run (walks only): walk.<engine>.{steps, fell, step_time_s, step_length_m, tracking_error_rad}."""
+    path = tmp_path / "engines.json"
+    out = run("compare_engines.py", "--steps", "2", "--strategies", "none", "--no-pushes", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    report = json.loads(path.read_text())
+    _, family = load_setup()
+    for engine in ("rigid", "mujoco"):
+        walk = report["walk"][engine]
+        assert walk["steps"] == 2 and walk["fell"] is False
+        assert abs(walk["step_time_s"] - family.T_star) < 0.01 * family.T_star
+        assert abs(walk["step_length_m"] - family.p1_star) < 0.01 * family.p1_star
+        assert walk["tracking_error_rad"] > 0
+    assert report["walk"]["rigid"]["foot_tilt_rad"] is None  # the glued foot is not measured: null, not NaN
+    assert report["walk"]["mujoco"]["foot_tilt_rad"] > 0
+    assert report["max_push_N"] == {}
+    assert report["friction_margin"]["walk"]["rigid"]["landing_friction_ratio"] == pytest.approx(0.6, abs=1e-3)
+
+
+def test_play_runs_mujoco(tmp_path):
+    path = tmp_path / "walk.json"
+    out = run("play.py", "--run", "walk", "--steps", "2", "--engine", "mujoco", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(path.read_text())
+    assert summary["engine"] == "mujoco" and len(summary["touchdowns"]) == 2 and summary["fell"] is None
