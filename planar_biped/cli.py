@@ -26,6 +26,10 @@ from .errors import PlanarBipedError  # noqa: E402
 
 #: The adaptation strategies, as the scripts accept them (``control.STRATEGIES``).
 STRATEGIES = ("none", "p1", "p2", "both")
+#: The physics engines, as the scripts accept them (``experiments.PLANTS``).
+ENGINES = ("rigid", "mujoco")
+#: The push verdicts, as the scripts accept them (``experiments.VERDICTS``).
+VERDICTS = ("commanded", "physical")
 
 
 class Parser(argparse.ArgumentParser):
@@ -64,6 +68,18 @@ def strategy_list(text: str) -> list[str]:
         raise argparse.ArgumentTypeError(f"unknown strategy {', '.join(bad) or text!r}: choose from "
                                          f"{', '.join(STRATEGIES)}")
     return names
+
+
+def add_engine_options(parser: argparse.ArgumentParser, verdict: bool = False) -> None:
+    """``--engine {rigid,mujoco}``, and with ``verdict`` ``--verdict {commanded,physical}`` (docs/engines.md)."""
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0], metavar="{" + ",".join(ENGINES) + "}",
+                        help="physics engine: the built-in rigid plant (the controller's own model, the foot glued "
+                             "flat) or MuJoCo (a compliant floor, feet that can tip and slip)")
+    if verdict:
+        parser.add_argument("--verdict", choices=VERDICTS, default=VERDICTS[0],
+                            metavar="{" + ",".join(VERDICTS) + "}",
+                            help="push verdict: on what the controller commands (the paper's) or on what the "
+                                 "simulated robot did (no fall; foot held, or on the rigid plant its wrench in (11))")
 
 
 def _writable_dir(directory: Path, what: str) -> Path:
@@ -110,9 +126,23 @@ def add_json_option(parser: argparse.ArgumentParser, what: str = "the results") 
 
 
 def write_json(path: Path | None, payload: dict[str, Any]) -> None:
-    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None)."""
+    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None); NaN and inf become null."""
     if path is not None:
-        path.write_text(json.dumps(payload, indent=2, default=_plain) + "\n", encoding="utf-8")
+        text = json.dumps(_finite(payload), indent=2, default=_plain, allow_nan=False)
+        path.write_text(text + "\n", encoding="utf-8")
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite float (e.g. a quantity a plant does not measure) replaced by None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if hasattr(value, "tolist") and not isinstance(value, str):
+        return _finite(value.tolist())
+    return value
 
 
 def _plain(value: Any) -> Any:

@@ -6,6 +6,7 @@ Examples:
     python scripts/play.py --run push --force 600 --strategy both --speed 0.25 --open
     python scripts/play.py --run hole --html hole.html
     python scripts/play.py --run collapse --html collapse.html      # needs no reference family
+    python scripts/play.py --run push --force 1200 --engine mujoco --verdict physical --open
 
 The live viewer (``--open``) listens on 127.0.0.1 only; Ctrl-C stops it.
 """
@@ -29,15 +30,19 @@ def _make_log(args: argparse.Namespace, biped: Biped) -> SimLog:
     if args.run == "collapse":
         return collapse_log(biped)
     from planar_biped import experiments
+    from planar_biped.config import DEFAULT
 
+    setup = dict(biped=biped, family=experiments.load_setup()[1])
+    plant = experiments.make_plant(args.engine, biped, DEFAULT)
     if args.run == "walk":
-        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy)
+        result = experiments.steady_walk(n_steps=args.steps, strategy=args.strategy, plant=plant, **setup)
     elif args.run == "push":
-        result = experiments.push_run(args.force, strategy=args.strategy)
+        result = experiments.push_run(args.force, strategy=args.strategy, plant=plant, verdict=args.verdict, **setup)
         verdict = "recovered" if result.recovered else f"not recovered: {result.reason}"
-        print(f"{args.force:g} N push ({result.impulse:.2f} N s), strategy {args.strategy}: {verdict}")
+        print(f"{args.force:g} N push ({result.impulse:.2f} N s), strategy {args.strategy}, {args.engine} engine, "
+              f"{args.verdict} verdict: {verdict}")
     else:
-        result = experiments.hole_run(delta=args.delta, strategy=args.strategy)
+        result = experiments.hole_run(delta=args.delta, strategy=args.strategy, plant=plant, **setup)
     if result.log is None:
         sys.exit("play.py: the experiment returned no log")
     return result.log
@@ -64,6 +69,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="frame rate of the animation [frames per wall-clock s], > 0")
     parser.add_argument("--html", type=cli.output_file, metavar="PATH",
                         help="write a standalone HTML animation (about 1 MB) to PATH")
+    cli.add_engine_options(parser, verdict=True)
     cli.add_json_option(parser, "a summary of the run (duration, touchdowns, events, frames)")
     parser.add_argument("--open", action="store_true",
                         help="serve a live viewer on 127.0.0.1 (a free port from 7000 up), print its URL, "
@@ -71,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not (args.html or args.open or args.json):
         parser.error("nothing to do: give --html PATH, --open and/or --json PATH")
+    if args.run == "collapse" and args.engine != "rigid":
+        parser.error("--run collapse runs on the built-in plant only (--engine rigid)")
     biped = Biped()
     log = _make_log(args, biped)
     pb = None
@@ -79,7 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"wrote {args.html}: {pb.n_frames} frames, {pb.t[-1] - pb.t[0]:.2f} s simulated")
     fell = log.fell()
     cli.write_json(args.json, {
-        "run": args.run, "strategy": args.strategy, "simulated_seconds": float(log.t[-1]),
+        "run": args.run, "strategy": args.strategy, "engine": args.engine, "simulated_seconds": float(log.t[-1]),
         "touchdowns": [{"t": e.t, "step_m": float(e.info["step"])} for e in log.touchdowns()],
         "events": sorted({e.kind for e in log.events}),
         "fell": None if fell is None else f"{fell.kind} at t={fell.t:.3f} s",

@@ -3,6 +3,8 @@
 
 Scans the push force upward on a 25 N grid to the first failure, then bisects to 1 N,
 for each strategy, and prints the result beside the paper's 55 / 235 / 450 / 750 N.
+``--engine mujoco --verdict physical`` runs it on MuJoCo, judged on what the robot did
+(docs/engines.md).
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="push duration [s], > 0")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="parallel worker processes")
     parser.add_argument("--family", default=str(BIPED7_FAMILY), help="reference family file")
+    cli.add_engine_options(parser, verdict=True)
     cli.add_json_option(parser)
     args = parser.parse_args(argv)
     start = time.perf_counter()
@@ -38,7 +41,8 @@ def main(argv: list[str] | None = None) -> int:
         bar.update(n - bar.n)
 
     kwargs = dict(strategies=args.strategies, direction=args.direction, phase=args.phase, duration=args.duration,
-                  workers=args.workers, family_path=args.family, progress=progress)
+                  workers=args.workers, family_path=args.family, progress=progress, engine=args.engine,
+                  verdict=args.verdict)
     try:
         if args.workers > 1:
             with ProcessPoolExecutor(max_workers=args.workers) as pool:
@@ -48,21 +52,28 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         bar.close()
     wall = time.perf_counter() - start
-    print(f"\n{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}{'physical':>10}  "
-          "first failure")
+    measured = args.engine != "rigid"  # an engine whose feet can tip and slip reports them
+    print(f"\n{args.engine} engine, {args.verdict} verdict")
+    print(f"{'strategy':<9}{'max push [N]':>14}{'impulse [N s]':>15}{'paper [N]':>11}"
+          + (f"{'tilt [rad]':>12}{'slip [mm]':>11}" if measured else f"{'physical':>10}") + "  first failure")
     for s, r in results.items():
         note = f" (recovers again at {', '.join(f'{f:g}' for f in r.non_monotone)} N)" if r.non_monotone else ""
+        check = f"{r.foot_tilt:>12.3f}{1e3 * r.slip:>11.1f}" if measured else f"{r.physical_violation:>10.2f}"
         print(f"{s:<9}{r.max_push_N:>14.0f}{r.impulse_Ns:>15.3f}{PAPER_MAX_PUSH[s]:>11.0f}"
-              f"{r.physical_violation:>10.2f}  {r.first_failure_N:g} N: {r.failure_reason}{note}")
-    print("physical: worst violation of (11) by the simulated wrench at the maximum push, push included "
-          "(> 0: the real contact would have slipped or tipped during the push) [N or N m]")
+              f"{check}  {r.first_failure_N:g} N: {r.failure_reason}{note}")
+    if measured:
+        print("tilt, slip: the stance foot's largest pitch and slide at the maximum push")
+    else:
+        print("physical: worst violation of (11) by the simulated wrench at the maximum push, push included "
+              "(> 0: the real contact would have slipped or tipped during the push) [N or N m]")
     print(f"wall time {wall:.1f} s with {args.workers} worker(s)")
     cli.write_json(args.json, {
         "direction": args.direction, "phase": args.phase, "duration_s": args.duration, "workers": args.workers,
-        "wall_seconds": wall,
+        "engine": args.engine, "verdict": args.verdict, "wall_seconds": wall,
         "strategies": {s: {"max_push_N": r.max_push_N, "impulse_Ns": r.impulse_Ns, "paper_N": PAPER_MAX_PUSH[s],
                            "first_failure_N": r.first_failure_N, "failure_reason": r.failure_reason,
                            "non_monotone_N": r.non_monotone, "physical_violation_at_max": r.physical_violation,
+                           "foot_tilt_at_max_rad": r.foot_tilt, "slip_at_max_m": r.slip,
                            "trials": [t._asdict() for t in r.trials]} for s, r in results.items()},
         # Flat keys too, for quick access: max_push_N[strategy], impulse_Ns[strategy].
         "max_push_N": {s: r.max_push_N for s, r in results.items()},

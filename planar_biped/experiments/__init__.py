@@ -4,6 +4,7 @@
 * ``push_run`` / ``pushes_run``: one protocol push, or any pushes, and the verdict.
 * ``push_sweep``: the maximum recoverable push per strategy, through any executor.
 * ``hole_run``: the reference of (16) moves from p1* to p1* + delta (section 5.2).
+* ``engine_walk`` / ``PUSH_SWEEPS``: the same controller on the built-in plant and on MuJoCo.
 
 Protocols and verdicts are described in ``docs/protocols.md``. Scripts print and plot;
 these functions only compute.
@@ -16,21 +17,26 @@ from .closed_loop import (
     PlantFactory,
     Run,
     adaptive_controller,
+    check_engine,
     make_plant,
+    mujoco_plant,
     rigid_plant,
     run_closed_loop,
 )
+from .engines import PUSH_SWEEPS, WalkSummary, engine_walk, walk_summary
 from .hole import HoleResult, hole_run
 from .push import DIRECTIONS, PushResult, check_push_args, protocol_push, push_run, pushes_run
 from .setup import load_setup
 from .sweep import PAPER_MAX_PUSH, MaxPush, Trial, TrialSpec, max_push_search, push_sweep, run_trial
-from .verdict import PushMonitor, is_nominal
+from .verdict import VERDICTS, PhysicalMonitor, PushMonitor, check_verdict, is_nominal
 from .walk import WalkResult, steady_walk
 
 __all__ = [
-    "COMPLIANCE_TOL", "DIRECTIONS", "PAPER_MAX_PUSH", "PLANTS", "ControllerFactory", "HoleResult", "MaxPush",
-    "PlantFactory", "PushMonitor", "PushResult", "Run", "Trial", "TrialSpec", "WalkResult", "adaptive_controller",
-    "check_push_args", "commanded", "commanded_violation", "hole_run", "initial_state", "is_nominal", "load_setup",
-    "make_plant", "max_push_search", "protocol_push", "push_run", "push_sweep", "pushes_run", "rigid_plant",
-    "run_closed_loop", "run_trial", "simulated_violation", "steady_walk", "tracking_error",
+    "COMPLIANCE_TOL", "DIRECTIONS", "PAPER_MAX_PUSH", "PLANTS", "PUSH_SWEEPS", "VERDICTS", "WalkSummary",
+    "engine_walk", "walk_summary", "ControllerFactory", "HoleResult",
+    "MaxPush", "PhysicalMonitor", "PlantFactory", "PushMonitor", "PushResult", "Run", "Trial", "TrialSpec",
+    "WalkResult", "adaptive_controller", "check_engine", "check_push_args", "check_verdict", "commanded",
+    "commanded_violation", "hole_run", "initial_state", "is_nominal", "load_setup", "make_plant", "max_push_search",
+    "mujoco_plant", "protocol_push", "push_run", "push_sweep", "pushes_run", "rigid_plant", "run_closed_loop",
+    "run_trial", "simulated_violation", "steady_walk", "tracking_error",
 ]
