@@ -150,12 +150,13 @@ class MuJoCoConfig:
             while at 0.2-0.5 ms a foot rocking on its toe chatters and slides and pure
             tracking falls within 20 steps.
         solref: Contact softness (time constant [s], damping ratio [-]) of the foot-floor
-            contact. 2 ms critically damped is about the stiffest MuJoCo integrates stably at
-            this timestep (its guideline: time constant >= 2 timesteps); the sole sinks
-            about 0.1 mm under the robot's weight.
+            contact, critically damped. With 2 ms a landing lasts 4 ms and slides 2.2 mm, and
+            the sole sinks 4.5 um under the robot's weight; stiffer contacts approach the
+            rigid plant (1 ms: tracking error halved) but need a proportionally smaller
+            timestep (MuJoCo's guideline: time constant >= 2 timesteps).
         solimp: MuJoCo's impedance curve (dmin, dmax, width [m], midpoint, power) [-]; the default.
-        integrator: 'implicitfast' (velocity-dependent forces integrated implicitly; stable
-            through the 10 kN landing peaks), 'implicit', 'euler' or 'rk4'.
+        integrator: 'implicitfast' (velocity-dependent forces, the contact's and the servo's
+            damping, integrated implicitly), 'implicit', 'euler' or 'rk4'.
         cone: Friction cone, 'elliptic' (exact |f_t| <= mu f_n in the plane) or 'pyramidal'.
         foot_mass: Mass of each foot [kg], at its ankle. The model's feet are massless, which
             MuJoCo refuses; 0.05 kg (0.1 % of the robot, the mass matrix 0.25 % off) is the
@@ -166,8 +167,8 @@ class MuJoCoConfig:
         start_depth: The stance sole starts this far inside the floor [m]: MuJoCo does not
             count a contact at distance 0.
         swing_ankle_omega: Natural frequency of the servo that holds the swing foot flat
-            [rad/s] (critically damped; gains scaled by the foot's own inertia). Fast against
-            the gait, 10 x below the explicit stability limit 2 / timestep.
+            [rad/s] (critically damped; gains scaled by the foot's own inertia): ten times the
+            tracking's omega_n, and 0.02 rad per physics step.
         touchdown_force: Normal force on the swing foot above which it has landed [N]; a
             lighter graze is not a touchdown.
         velocity_estimate: What the controller is told the joint rates are (``docs/engines.md``):
@@ -175,9 +176,12 @@ class MuJoCoConfig:
             onto the controller's model, stance ankle still: the impact law (6) applied
             continuously), 'impact_law' (the impact law's post-impact velocity held from first
             contact until the landing sole has settled), or 'raw' (the measured joint rates).
-        settle_speed: 'impact_law' holds its estimate until the landing sole moves slower
-            than this [m/s] ...
-        settle_time: ... or for at most this long [s].
+            The projection is the only one with no relaxed QP in 20 steps of walking under
+            every strategy, and pure tracking survives 201 N with it against 68-78 N.
+        settle_speed: A landing has settled once the landing sole moves slower than this
+            [m/s] (the 'landing' event then reports the measured impulse; 'impact_law' holds
+            its estimate until then) ...
+        settle_time: ... or after this long at most [s].
     """
 
     timestep: float = 1e-4
@@ -206,10 +210,10 @@ class PhysicalVerdict:
 
     Attributes:
         foot_tilt: Largest |pitch| of the stance foot [rad] (11.5 deg: the heel or toe 4.4 cm
-            off the floor, the foot on its edge). On MuJoCo, walking peaks at 0.04 rad,
-            recovered pushes at 0.12 rad, and a foot that tips over passes 0.5 rad.
+            off the floor, the foot on its edge). On MuJoCo, walking peaks at 0.04 rad, the
+            maximum pushes at 0.17 rad, and a foot that tips over passes 0.5 rad.
         slip: Largest horizontal slide of the stance foot since it landed [m]. On MuJoCo,
-            walking slides up to 4.5 mm (2.2 mm of it at landing), recovered pushes up to 22 mm.
+            walking slides up to 4.5 mm (2.2 mm of it at landing), the maximum pushes 22 mm.
         trunk_pitch: Largest |trunk pitch| from upright [rad] (60 deg): beyond it the robot falls.
         step_gap: Longest time without a touchdown, from the push's end on, in units of T* [-]:
             the steps must keep coming.

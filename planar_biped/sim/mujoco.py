@@ -14,8 +14,8 @@ tip, slip and bounce. What the controller then needs, a single-support ``State``
 * q1's rates by ``MuJoCoConfig.velocity_estimate``: by default the measured velocities
   projected, in the kinetic-energy metric, onto the controller's model (stance ankle still).
   That projection *is* the impact law (6) when applied to a pre-impact velocity, so through
-  a 5-10 ms soft landing the controller sees the post-impact velocity its model predicts
-  instead of a half-finished impact (``stance_projection``).
+  a 4 ms soft landing the controller sees the post-impact velocity its model predicts
+  instead of a half-finished impact (``StanceProjection``).
 
 Per tick the plant also measures what the rigid model cannot represent (``PlantStep.plant``):
 the stance foot's pitch and slip, the swing foot's normal force, the torque clipped by the
@@ -26,7 +26,7 @@ Torques are held for the control period (``SimConfig.dt``), over whole MuJoCo st
 ``MuJoCoConfig.timestep``; each actuator saturates at the torque bound of (10). The swing
 ankle is a servo that keeps the swing foot flat, as the model's slaved massless foot. A push
 acts at the trunk's centre of mass, averaged over each physics step it overlaps, so that its
-impulse is exact.
+impulse is exact. The URDF's joint ranges are MuJoCo's joint limits (the knee's stop at 0).
 
 ``mujoco`` is imported by this module only: the rest of the package never needs it.
 """
@@ -42,7 +42,7 @@ import pinocchio as pin
 from numba import njit
 
 from ..config import DEFAULT, MuJoCoConfig, SimConfig
-from ..errors import ParameterError, StateError
+from ..errors import ParameterError, RobotModelError, StateError
 from ..model.biped import Biped
 from ..model.coordinates import NQ1, SIDES, other_side
 from ..model.state import State
@@ -110,8 +110,9 @@ def build_model(biped: Biped, config: MuJoCoConfig = DEFAULT.mujoco) -> mujoco.M
     URDF's root is welded to the world), a floor, a box under each foot from heel to toe and
     from the sole up to the ankle (from the frames Pinocchio reads, ``Biped.foot``), sites at
     the sole, heel and toe instead of the URDF's massless frame links, a mass for the
-    massless feet (MuJoCo refuses massless moving bodies), one motor per joint, and the
-    friction, contact softness, integrator and cone of ``config``. Its coordinates are those
+    massless feet (MuJoCo refuses massless moving bodies), one motor per joint, a flat-foot
+    servo per ankle (``servo_gains``), and the friction, contact softness, integrator and
+    cone of ``config``. Its coordinates are those
     of the trunk-rooted Pinocchio model ``Biped.full``: [x, z, pitch, left hip, knee, ankle,
     right hip, knee, ankle].
 
@@ -172,8 +173,6 @@ def build_model(biped: Biped, config: MuJoCoConfig = DEFAULT.mujoco) -> mujoco.M
     model = spec.compile()
     names = [model.joint(i).name for i in range(model.njnt)]
     if names != [*ROOT_JOINTS, *joints] or model.nq != biped.full.nq:
-        from ..errors import RobotModelError
-
         raise RobotModelError(f"MuJoCo's joints {names} do not match Pinocchio's {joints} after the planar root")
     for side in SIDES:
         kp, kv = servo_gains(model, side, config.swing_ankle_omega)
