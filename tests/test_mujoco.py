@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 from proxsuite import proxqp
 
-from planar_biped.config import DEFAULT, MuJoCoConfig
+from planar_biped.config import DEFAULT
 from planar_biped.control.qp import AccelerationQP, QPStatus
 from planar_biped.errors import ParameterError
 from planar_biped.experiments import (
@@ -34,6 +34,7 @@ from planar_biped.model.impact import impact
 from planar_biped.robots import BIPED7_FAMILY, BIPED7_URDF
 from planar_biped.sim import ConstantTorque, simulate
 from planar_biped.sim.mujoco import MuJoCoPlant, StanceProjection, build_model
+from planar_biped.viz import resample
 
 #: The model's feet are massless; MuJoCo needs some mass: this one is negligible.
 NEGLIGIBLE = replace(DEFAULT.mujoco, foot_mass=1e-9)
@@ -280,4 +281,7 @@ def test_a_mujoco_log_tracks_like_a_rigid_one(setup):
     flat = np.array([biped.full_state(s, x, q)[0] for s, x, q in zip(log.side, log.x_sole, log.q1, strict=True)])
     assert np.max(np.abs(flat - log.plant["configuration"])[:, 2:]) < 0.05
     assert np.max(tracking_error(log, family)) == walk.tracking_error
-    assert isinstance(MuJoCoConfig(), MuJoCoConfig)
+    # The viewer plays MuJoCo's own pose, and one footprint per stance.
+    playback = resample(biped, log, fps=1000.0)
+    np.testing.assert_array_equal(playback.q[0], log.plant["configuration"][0])
+    assert len(playback.footprints) == 1 + len(log.touchdowns())
