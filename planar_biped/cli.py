@@ -45,6 +45,10 @@ STRATEGIES = ("none", "p1", "p2", "both")
 ROBOTS = BUILTIN_ROBOTS
 #: The engine a script runs when it has no ``--engine`` (``experiments.closed_loop.PLANTS``).
 BUILTIN_ENGINE = "rigid"
+#: The physics engines, as the scripts accept them (``experiments.PLANTS``).
+ENGINES = ("rigid", "mujoco")
+#: The push verdicts, as the scripts accept them (``experiments.VERDICTS``).
+VERDICTS = ("commanded", "physical")
 
 #: Which reference family a script will load, given its parsed arguments (None: none).
 FamilyOf = Callable[[argparse.Namespace], "str | Path | None"]
@@ -155,6 +159,18 @@ def strategy_list(text: str) -> list[str]:
         raise argparse.ArgumentTypeError(f"unknown strategy {', '.join(bad) or text!r}: choose from "
                                          f"{', '.join(STRATEGIES)}")
     return names
+
+
+def add_engine_options(parser: argparse.ArgumentParser, verdict: bool = False) -> None:
+    """``--engine {rigid,mujoco}``, and with ``verdict`` ``--verdict {commanded,physical}`` (docs/engines.md)."""
+    parser.add_argument("--engine", choices=ENGINES, default=ENGINES[0], metavar="{" + ",".join(ENGINES) + "}",
+                        help="physics engine: the built-in rigid plant (the controller's own model, the foot glued "
+                             "flat) or MuJoCo (a compliant floor, feet that can tip and slip)")
+    if verdict:
+        parser.add_argument("--verdict", choices=VERDICTS, default=VERDICTS[0],
+                            metavar="{" + ",".join(VERDICTS) + "}",
+                            help="push verdict: on what the controller commands (the paper's) or on what the "
+                                 "simulated robot did (no fall; foot held, or on the rigid plant its wrench in (11))")
 
 
 def _writable_dir(directory: Path, what: str) -> Path:
@@ -324,7 +340,7 @@ def report_provenance(parser: Parser, args: argparse.Namespace, biped: Any = Non
 
 
 def write_json(path: Path | None, payload: dict[str, Any], provenance: dict[str, Any] | None = None) -> None:
-    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None).
+    """Write ``payload`` to ``path`` as indented JSON (nothing when ``path`` is None); NaN and inf become null.
 
     Args:
         path: the file (checked by ``output_file``), or None.
@@ -334,7 +350,21 @@ def write_json(path: Path | None, payload: dict[str, Any], provenance: dict[str,
     if path is not None:
         if provenance is not None:
             payload = {**payload, "provenance": provenance}
-        path.write_text(json.dumps(payload, indent=2, default=_plain) + "\n", encoding="utf-8")
+        text = json.dumps(_finite(payload), indent=2, default=_plain, allow_nan=False)
+        path.write_text(text + "\n", encoding="utf-8")
+
+
+def _finite(value: Any) -> Any:
+    """``value`` with every non-finite float (e.g. a quantity a plant does not measure) replaced by None."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_finite(v) for v in value]
+    if hasattr(value, "tolist") and not isinstance(value, str):
+        return _finite(value.tolist())
+    return value
 
 
 def _plain(value: Any) -> Any:

@@ -249,6 +249,10 @@ class GaitConfig(Section):
             evaluates the reference at mid-interval, up to half a control period past the
             touchdown it does not know about yet; a gait whose wrench ends on a bound (G1's
             friction) needs this. 0: only on [0, T] (biped7's family).
+        impulse_friction_margin: The landing impulse must satisfy
+            |Lambda_x| <= (mu - impulse_friction_margin) Lambda_z [-]. At 0 (the paper's
+            constraint) the preferred gait lands with its impulse on the friction cone's edge,
+            where a rigid and a compliant contact disagree most; a margin moves it inside.
     """
 
     speed: float = setting(1.0, "m/s", gt=0.0)
@@ -263,6 +267,7 @@ class GaitConfig(Section):
     cost_per_metre: bool = setting(False)
     tol: float = setting(1e-8, "-", gt=0.0, lt=1.0)
     overrun: float = setting(0.0, "s", ge=0.0)
+    impulse_friction_margin: float = setting(0.0, "-", ge=0.0, lt=1.0)
 
 
 @dataclass(frozen=True)
@@ -345,19 +350,107 @@ REFERENCE_LEG_LENGTH = 0.85
 
 
 @dataclass(frozen=True)
+class MuJoCoConfig(Section):
+    """MuJoCo as an independent physics engine (``sim.mujoco.MuJoCoPlant``, ``docs/engines.md``).
+
+    The robot itself (masses, lengths, feet, torque bounds) still comes from the URDF; these
+    are the settings an engine with a compliant contact needs and the rigid plant does not.
+
+    Attributes:
+        timestep: MuJoCo's physics step [s]; ``SimConfig.dt`` must be a whole multiple of it.
+            0.1 ms (ten per 1 kHz tick): the outcomes of walks and pushes agree with 0.05 ms,
+            while at 0.2-0.5 ms a foot rocking on its toe chatters and slides and pure
+            tracking falls within 20 steps.
+        solref: Contact softness (time constant [s], damping ratio [-]) of the foot-floor [-]
+            contact, critically damped. With 2 ms a landing lasts 4 ms and slides 2.2 mm, and
+            the sole sinks 4.5 um under the robot's weight; stiffer contacts approach the
+            rigid plant (1 ms: tracking error halved) but need a proportionally smaller
+            timestep (MuJoCo's guideline: time constant >= 2 timesteps).
+        solimp: MuJoCo's impedance curve (dmin, dmax, width [m], midpoint, power) [-]; the default.
+        integrator: 'implicitfast' (velocity-dependent forces, the contact's and the servo's
+            damping, integrated implicitly), 'implicit', 'euler' or 'rk4'.
+        cone: Friction cone, 'elliptic' (exact |f_t| <= mu f_n in the plane) or 'pyramidal'.
+        foot_mass: Mass of each foot [kg], at its ankle. The model's feet are massless, which
+            MuJoCo refuses; 0.05 kg (0.1 % of the robot, the mass matrix 0.25 % off) is the
+            lightest whose push outcomes agree with 0.1 kg: at 0.02 kg a loaded foot chatters
+            and slides 3-5 cm.
+        foot_width: Extent of the foot boxes across the plane [m]; it does not enter the
+            planar dynamics (the contact points' moments about x act on no degree of freedom).
+        start_depth: The stance sole starts this far inside the floor [m]: MuJoCo does not
+            count a contact at distance 0.
+        swing_ankle_omega: Natural frequency of the servo that holds the swing foot flat
+            [rad/s] (critically damped; gains scaled by the foot's own inertia): ten times the
+            tracking's omega_n, and 0.02 rad per physics step.
+        touchdown_force: Normal force on the swing foot above which it has landed [N]; a
+            lighter graze is not a touchdown.
+        velocity_estimate: What the controller is told the joint rates are (``docs/engines.md``):
+            'projection' (the measured velocities projected, in the kinetic-energy metric,
+            onto the controller's model, stance ankle still: the impact law (6) applied
+            continuously), 'impact_law' (the impact law's post-impact velocity held from first
+            contact until the landing sole has settled), or 'raw' (the measured joint rates).
+            The projection is the only one with no relaxed QP in 20 steps of walking under
+            every strategy, and pure tracking survives 201 N with it against 68-78 N.
+        settle_speed: A landing has settled once the landing sole moves slower than this
+            [m/s] (the 'landing' event then reports the measured impulse; 'impact_law' holds
+            its estimate until then) ...
+        settle_time: ... or after this long at most [s].
+    """
+
+    timestep: float = setting(1e-4, "s", gt=0.0)
+    solref: tuple[float, float] = setting((0.002, 1.0), "-", gt=0.0)
+    solimp: tuple[float, float, float, float, float] = setting((0.9, 0.95, 0.001, 0.5, 2.0), "-", ge=0.0)
+    integrator: Literal["implicitfast", "implicit", "euler", "rk4"] = setting("implicitfast")
+    cone: Literal["elliptic", "pyramidal"] = setting("elliptic")
+    foot_mass: float = setting(0.05, "kg", gt=0.0)
+    foot_width: float = setting(0.07, "m", gt=0.0)
+    start_depth: float = setting(1e-5, "m", ge=0.0)
+    swing_ankle_omega: float = setting(200.0, "rad/s", gt=0.0)
+    touchdown_force: float = setting(20.0, "N", ge=0.0)
+    velocity_estimate: Literal["projection", "impact_law", "raw"] = setting("projection")
+    settle_speed: float = setting(0.05, "m/s", gt=0.0)
+    settle_time: float = setting(0.01, "s", gt=0.0)
+
+
+@dataclass(frozen=True)
+class PhysicalVerdict(Section):
+    """Thresholds of the *physical* push verdict (``experiments.verdict``, ``docs/protocols.md``).
+
+    The commanded verdict (the paper's) judges what the controller commands; this one judges
+    what the simulated robot does. On an engine that measures the stance foot (MuJoCo) the
+    foot must neither tip nor slip beyond these; on the rigid plant, whose foot is glued
+    flat, the simulated torques and wrench must comply with (11) instead.
+
+    Attributes:
+        foot_tilt: Largest |pitch| of the stance foot [rad] (11.5 deg: the heel or toe 4.4 cm
+            off the floor, the foot on its edge). On MuJoCo, walking peaks at 0.04 rad, the
+            maximum pushes at 0.17 rad, and a foot that tips over passes 0.5 rad.
+        slip: Largest horizontal slide of the stance foot since it landed [m]. On MuJoCo,
+            walking slides up to 4.5 mm (2.2 mm of it at landing), the maximum pushes 22 mm.
+        trunk_pitch: Largest |trunk pitch| from upright [rad] (60 deg): beyond it the robot falls.
+        step_gap: Longest time without a touchdown, from the push's end on, in units of T* [-]:
+            the steps must keep coming.
+    """
+
+    foot_tilt: float = setting(0.2, "rad", gt=0.0)
+    slip: float = setting(0.03, "m", gt=0.0)
+    trunk_pitch: float = setting(1.0471975511965976, "rad", gt=0.0)
+    step_gap: float = setting(2.0, "-", gt=0.0)
+
+
+@dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them.
 
     Each field is a ``Section``; its name is the section's name on the command line
     (``--set control.omega_n=30``) and in TOML files (``[control]``).
 
-    Raises:
-        ConfigError: a field is not an instance of its section's class.
-
     The settings measured in metres or tied to the robot's size (``GaitConfig.speed`` and
     ``step_lengths``, ``ControlConfig.p1_domain``, ``SimConfig.hip_min_height``) are given
     for a robot whose leg, hip axis to sole, is ``REFERENCE_LEG_LENGTH`` (biped7's);
     ``RobotSpec.configure`` / ``Biped.configure`` scale them to another robot.
+
+    Raises:
+        ConfigError: a field is not an instance of its section's class.
     """
 
     contact: ContactConfig = field(default_factory=ContactConfig)
@@ -365,6 +458,8 @@ class Config:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
+    mujoco: MuJoCoConfig = field(default_factory=MuJoCoConfig)
+    physical: PhysicalVerdict = field(default_factory=PhysicalVerdict)
 
     def __post_init__(self) -> None:
         hints = type_hints(type(self))

@@ -8,7 +8,7 @@ gait figures 4-6 of the paper (stick figures, one joint over (p1, p2), the p1-in
 
 from __future__ import annotations
 
-import argparse  # noqa: E402
+import argparse
 import time  # noqa: E402
 
 from tqdm import tqdm  # noqa: E402

@@ -27,8 +27,8 @@ def run(script: str, *args: str) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
-ALL_SCRIPTS = ["optimize_gaits.py", "push_sweep.py", "avoid_hole.py", "play.py", "make_figures.py", "bench.py",
-               "viewer_png.py"]
+#: Every script, including ones added later: each must take the settings options and record provenance.
+ALL_SCRIPTS = sorted(p.name for p in SCRIPTS.glob("*.py"))
 
 
 @pytest.mark.parametrize("script", ALL_SCRIPTS)
@@ -53,6 +53,10 @@ def test_every_script_names_an_unknown_robot_in_one_line(script, tmp_path):
     ("avoid_hole.py", ["--delta", "0.5"], "outside the family's domain"),
     ("play.py", ["--run", "push", "--force", "-5", "--json", "x.json"], "--force"),
     ("avoid_hole.py", ["--robot", "g1", "--delta", "0.3"], "outside the family's domain"),
+    ("push_sweep.py", ["--engine", "bullet"], "--engine"),
+    ("push_sweep.py", ["--verdict", "gut"], "--verdict"),
+    ("play.py", ["--run", "collapse", "--engine", "mujoco", "--json", "x.json"], "built-in plant only"),
+    ("compare_engines.py", ["--steps", "0"], "--steps"),
 ])
 def test_bad_input_is_one_clear_line(script, args, message):
     out = run(script, *args)
@@ -67,7 +71,7 @@ OUTPUTS = [
     ("play.py", "--html", []), ("play.py", "--json", []), ("make_figures.py", "--out", []),
     ("make_figures.py", "--json", []), ("optimize_gaits.py", "--out", []), ("optimize_gaits.py", "--json", []),
     ("optimize_gaits.py", "--figures", []), ("bench.py", "--json", []), ("viewer_png.py", "--out", []),
-    ("viewer_png.py", "--json", []),
+    ("viewer_png.py", "--json", []), ("compare_engines.py", "--json", []),
 ]
 
 
@@ -104,8 +108,6 @@ def test_play_writes_a_json_summary(tmp_path):
 
 
 # -- settings from the command line, and the provenance of every report -------------------------------
-#: Every script, including ones added later: each must take the settings options and record provenance.
-ALL_SCRIPTS = sorted(p.name for p in SCRIPTS.glob("*.py"))
 
 
 def _sha(path: Path) -> str:
@@ -278,3 +280,30 @@ def test_optimize_gaits_reports_the_robot_and_regenerates_g1s_preferred_gait(tmp
     committed = family.gaits[0]
     assert data["preferred"]["step_length"] == pytest.approx(committed.step_length, abs=1e-7)
     assert data["preferred"]["cost"] == pytest.approx(committed.cost, rel=1e-6)
+
+
+def test_compare_engines_writes_the_keys_it_promises(tmp_path):
+    """A short run (walks only): walk.<engine>.{steps, fell, step_time_s, step_length_m, tracking_error_rad}."""
+    path = tmp_path / "engines.json"
+    out = run("compare_engines.py", "--steps", "2", "--strategies", "none", "--no-pushes", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    report = json.loads(path.read_text())
+    _, family = load_setup()
+    for engine in ("rigid", "mujoco"):
+        walk = report["walk"][engine]
+        assert walk["steps"] == 2 and walk["fell"] is False
+        assert abs(walk["step_time_s"] - family.T_star) < 0.01 * family.T_star
+        assert abs(walk["step_length_m"] - family.p1_star) < 0.01 * family.p1_star
+        assert walk["tracking_error_rad"] > 0
+    assert report["walk"]["rigid"]["foot_tilt_rad"] is None  # the glued foot is not measured: null, not NaN
+    assert report["walk"]["mujoco"]["foot_tilt_rad"] > 0
+    assert report["max_push_N"] == {}
+    assert report["friction_margin"]["walk"]["rigid"]["landing_friction_ratio"] == pytest.approx(0.6, abs=1e-3)
+
+
+def test_play_runs_mujoco(tmp_path):
+    path = tmp_path / "walk.json"
+    out = run("play.py", "--run", "walk", "--steps", "2", "--engine", "mujoco", "--json", str(path))
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(path.read_text())
+    assert summary["engine"] == "mujoco" and len(summary["touchdowns"]) == 2 and summary["fell"] is None

@@ -145,25 +145,16 @@ class AdaptiveController:
                               np.zeros(self._nj + 3))
 
     def snapshot(self) -> tuple:
-        """The controller's state, for ``sim.loop.run_until``.
-
-        Raises:
-            ParameterError: ProxSuite has already been called: its warm start and
-                preconditioner cannot be saved, so a restored controller would not repeat
-                this one exactly. A nominal walk never calls it (the regulation is feasible).
-        """
-        if self.qp is not None and not self.qp.pristine:
-            raise ParameterError("the QP (17) has been solved already: this controller cannot be "
-                                 "snapshotted exactly (snapshot during a nominal walk instead)")
+        """The controller's state, for ``sim.loop.run_until`` (the QP's included, ``AccelerationQP.snapshot``)."""
         return (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-                self._info)
+                self._info, None if self.qp is None else self.qp.snapshot())
 
     def restore(self, snapshot: tuple) -> None:
         """Continue from a ``snapshot()`` of a controller built with the same arguments."""
-        if self.qp is not None and not self.qp.pristine:
-            raise ParameterError("restore needs a controller whose QP has never been solved")
         (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-         self._info) = snapshot
+         self._info, qp) = snapshot
+        if self.qp is not None:
+            self.qp.restore(qp)
 
     @property
     def t(self) -> float:
@@ -252,7 +243,11 @@ class AdaptiveController:
             h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
         hh = 0.5 * h * h
         dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
-        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
+        p1m = p1 + h * dp1 + hh * ddp1
+        lo, hi = self.config.p1_domain
+        if not lo <= p1m <= hi:  # only after a relaxed QP let p1 run into its domain's edge
+            p1m = min(max(p1m, lo), hi)
+        qd, J, n = self.family.evaluate((p1m, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
         # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
         qs, vs = self._q[side], self._v[side]
         sje, sce, qs[3:], vs[3:] = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,

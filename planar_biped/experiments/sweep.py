@@ -20,7 +20,7 @@ from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
 from ..sim.loop import LoopState
-from .closed_loop import make_plant, walk_until
+from .closed_loop import check_engine, make_plant, walk_until
 from .push import check_push_args, protocol_push, push_run
 from .setup import load_setup
 
@@ -44,6 +44,7 @@ class TrialSpec:
         robot, family_path: the robot (a built-in name, a description or a URDF) and its
             family file ('' for the robot's own), loaded once per worker.
         engine: the plant's name (``closed_loop.PLANTS``).
+        verdict: 'commanded' or 'physical' (``verdict.VERDICTS``).
     """
 
     force: float
@@ -55,6 +56,7 @@ class TrialSpec:
     robot: str
     family_path: str
     engine: str = "rigid"
+    verdict: str = "commanded"
 
 
 class Trial(NamedTuple):
@@ -62,11 +64,13 @@ class Trial(NamedTuple):
 
     Attributes:
         force: push magnitude [N].
-        recovered: the commanded verdict (``docs/protocols.md``).
+        recovered: the verdict of the trial's spec (``docs/protocols.md``).
         reason: why not, or 'recovered'.
         physical_violation: worst violation of (11) by the simulated wrench, push included [N or N m].
         joint_limit_excursion: how far a simulated joint went past its URDF position limit [rad]
             (<= 0: every joint stayed inside its range).
+        foot_tilt: largest |pitch| of the stance foot [rad] (NaN on the rigid plant).
+        slip: largest |slide| of the stance foot [m] (NaN on the rigid plant).
     """
 
     force: float
@@ -74,6 +78,8 @@ class Trial(NamedTuple):
     reason: str
     physical_violation: float
     joint_limit_excursion: float = float("-inf")
+    foot_tilt: float = float("nan")
+    slip: float = float("nan")
 
 
 def run_trial(spec: TrialSpec) -> Trial:
@@ -86,8 +92,10 @@ def run_trial(spec: TrialSpec) -> Trial:
     biped, family = load_setup(spec.robot, spec.family_path or None, spec.config)
     start = walk_to_push(spec.robot, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
-                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start)
-    return Trial(res.force, res.recovered, res.reason, res.physical_violation, res.joint_limit_excursion)
+                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start,
+                   verdict=spec.verdict)
+    return Trial(res.force, res.recovered, res.reason, res.physical_violation, res.joint_limit_excursion,
+                 res.foot_tilt, res.slip)
 
 
 @lru_cache(maxsize=64)
@@ -121,9 +129,24 @@ class MaxPush:
     trials: list[Trial]
 
     @property
+    def at_max(self) -> Trial | None:
+        """The trial at the maximum push (None when even the first grid force failed)."""
+        return next((t for t in self.trials if t.force == self.max_push_N), None)
+
+    @property
     def physical_violation(self) -> float:
-        """The physical check at the maximum push: how far the simulated wrench left (11)."""
-        return next(t.physical_violation for t in self.trials if t.force == self.max_push_N)
+        """The physical check at the maximum push: how far the simulated wrench left (11) (NaN without one)."""
+        return float("nan") if self.at_max is None else self.at_max.physical_violation
+
+    @property
+    def foot_tilt(self) -> float:
+        """The stance foot's largest |pitch| at the maximum push [rad] (NaN on the rigid plant)."""
+        return float("nan") if self.at_max is None else self.at_max.foot_tilt
+
+    @property
+    def slip(self) -> float:
+        """The stance foot's largest slide at the maximum push [m] (NaN on the rigid plant)."""
+        return float("nan") if self.at_max is None else self.at_max.slip
 
     @property
     def joint_limit_excursion(self) -> float:
@@ -206,7 +229,7 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
                phase: float | None = None, duration: float | None = None, executor: Executor | None = None,
                workers: int = 1, config: Config = DEFAULT, robot: str | Path = "biped7",
                family_path: str | Path | None = None, progress: Callable[[int], None] | None = None,
-               lookahead: int = 2, engine: str = "rigid") -> dict[str, MaxPush]:
+               lookahead: int = 2, engine: str = "rigid", verdict: str = "commanded") -> dict[str, MaxPush]:
     """Maximum recoverable push per strategy, by the protocol of ``docs/protocols.md``.
 
     Trials of all strategies are interleaved and submitted to ``executor`` (any
@@ -226,19 +249,21 @@ def push_sweep(strategies: Iterable[str] = STRATEGIES, direction: str | float = 
         progress: called with the number of trials finished, after each batch.
         lookahead: grid forces tried above the first failure to detect non-monotone results.
         engine: the plant (``closed_loop.PLANTS``).
+        verdict: 'commanded' (the paper's) or 'physical' (``verdict.VERDICTS``).
 
     Returns:
         The ``MaxPush`` result of each strategy.
 
     Raises:
-        ParameterError: an unknown strategy or a non-physical push.
+        ParameterError: an unknown strategy, engine or verdict, or a non-physical push.
     """
     strategies = [check_strategy(s) for s in strategies]
     phase = config.push.phase if phase is None else phase
     duration = config.push.duration if duration is None else duration
-    check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none")
+    check_push_args(0.0, direction, phase, duration, strategies[0] if strategies else "none", verdict)
+    check_engine(engine)
     spec = TrialSpec(0.0, "none", direction, phase, duration, config, str(robot),
-                     "" if family_path is None else str(family_path), engine)
+                     "" if family_path is None else str(family_path), engine, verdict)
     searches = _Searches(strategies, spec, config, max(1, workers), lookahead)
     finished = 0
 

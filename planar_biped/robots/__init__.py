@@ -10,6 +10,10 @@ from a source checkout, an editable install and a wheel alike:
 * ``biped7.toml``, ``g1.toml``: the robot descriptions (``model.spec.RobotSpec``); G1's URDF
   and meshes come from the installed ``example-robot-data``;
 * ``g1_family.npz``: G1's reference family.
+* ``biped7_family_impulse_margin_0.1.npz``: the same family with the landing impulse kept
+  0.1 inside the friction cone (``GaitConfig(impulse_friction_margin=0.1)``), for the
+  engine comparison (``docs/engines.md``); written by
+  ``python scripts/optimize_gaits.py --set gait.impulse_friction_margin=0.1 --out ... --figures ''``.
 """
 
 from __future__ import annotations
@@ -29,3 +33,7 @@ BUILTIN_ROBOTS = ("biped7", "g1")
 BIPED7_URDF = resource("biped7.urdf")
 #: The committed reference family of ``BIPED7_URDF``.
 BIPED7_FAMILY = resource("biped7_family.npz")
+#: The landing impulse's friction margin of ``BIPED7_FAMILY_IMPULSE_MARGIN`` [-].
+IMPULSE_MARGIN = 0.1
+#: The family made with ``GaitConfig(impulse_friction_margin=IMPULSE_MARGIN)``.
+BIPED7_FAMILY_IMPULSE_MARGIN = resource("biped7_family_impulse_margin_0.1.npz")

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -89,7 +90,8 @@ class Event:
 
     Attributes:
         t: when [s].
-        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff' or 'violation'.
+        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff', 'violation', or 'landing' (a
+            compliant engine's soft impact has settled: its measured impulse, slide, duration).
         info: details, by kind (e.g. 'why' for a fall).
     """
 
@@ -121,6 +123,10 @@ class Touchdown:
     energy_loss: float = float("nan")
 
 
+#: No per-tick measurements of a plant's own (the built-in plant has none).
+NO_MEASUREMENTS: Mapping[str, Any] = MappingProxyType({})
+
+
 @dataclass(frozen=True)
 class PlantStep:
     """What a plant reports after holding torques over (part of) one control period.
@@ -135,6 +141,10 @@ class PlantStep:
         events: falls, scuffs, invalid impacts detected during the interval.
         swing_ankle_torque: the torque [N m] the plant's swing ankle produced at the start of
             the interval to keep its foot flat (0 for a massless foot; NaN: not reported).
+        plant: what this plant measures beyond the state, by name (e.g. the stance foot's
+            pitch and slip on a compliant engine), numbers or arrays of a fixed shape, at the
+            start of the interval as ``wrench``; the same names every step. The closed loop
+            logs them per tick in ``SimLog.plant``.
     """
 
     t: float
@@ -144,6 +154,7 @@ class PlantStep:
     touchdown: Touchdown | None = None
     events: tuple[Event, ...] = ()
     swing_ankle_torque: float = float("nan")
+    plant: Mapping[str, Any] = field(default_factory=lambda: NO_MEASUREMENTS)
 
 
 @dataclass
@@ -165,6 +176,10 @@ class SimLog:
         final: the state at the end of the run.
         swing_ankle_torque: the swing ankle's torque the plant reported at t [N m] (NaN where
             it did not; ``PlantStep.swing_ankle_torque``).
+        plant: per-tick measurements the plant reports (``PlantStep.plant``), by name, at t
+            as the other rows; empty for the built-in plant. A plant that reports
+            ``configuration`` (the trunk-rooted full model's, e.g. MuJoCo's true pose with
+            its tilted feet) is played back in it.
     """
 
     t: np.ndarray
@@ -180,6 +195,7 @@ class SimLog:
     events: list[Event]
     controller: dict[str, np.ndarray]
     final: State
+    plant: dict[str, np.ndarray] = field(default_factory=dict)
     swing_ankle_torque: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     def torques(self, n: int) -> np.ndarray:
