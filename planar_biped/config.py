@@ -133,6 +133,26 @@ class PushProtocol:
 
 
 @dataclass(frozen=True)
+class RandomPushes:
+    """The random-push test (``docs/protocols.md``): pushes far outside the protocol's.
+
+    It shows that every run ends in a verdict. Each push is drawn uniformly: force in
+    [0, ``max_force``], start anywhere in the protocol's step (phase in [0, 1)), direction
+    at any angle in the x-z plane, duration in [``min_duration``, ``max_duration``],
+    strategy among those asked for.
+
+    Attributes:
+        max_force: Largest push drawn [N].
+        min_duration: Shortest push drawn [s].
+        max_duration: Longest push drawn [s].
+    """
+
+    max_force: float = 3000.0
+    min_duration: float = 0.005
+    max_duration: float = 0.2
+
+
+@dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them."""
 
@@ -141,6 +161,7 @@ class Config:
     control: ControlConfig = field(default_factory=ControlConfig)
     sim: SimConfig = field(default_factory=SimConfig)
     push: PushProtocol = field(default_factory=PushProtocol)
+    random: RandomPushes = field(default_factory=RandomPushes)
 
 
 DEFAULT = Config()

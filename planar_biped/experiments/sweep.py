@@ -16,6 +16,8 @@ from functools import lru_cache
 from pathlib import Path
 from typing import NamedTuple
 
+import numpy as np
+
 from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
@@ -128,20 +130,65 @@ class MaxPush:
 Search = Generator[list[float], list[Trial], tuple[float, float, str, list[float], list[Trial]]]
 
 
-def max_push_search(config: Config, batch: int, lookahead: int) -> Search:
+def max_push_search(config: Config, batch: int, lookahead: int, seed: float | None = None) -> Search:
     """The maximum-push protocol as a coroutine, independent of how the trials are run.
+
+    Without ``seed`` the grid is scanned upward from its first force (``docs/protocols.md``).
+    With ``seed``, a force [N] expected near the maximum (a neighbouring cell's maximum in a
+    robustness map), the grid bracket is searched from there instead: the two grid forces
+    around the seed first, then steps of 1, 2, 4... grid forces up or down, then a bisection
+    on the grid to two adjacent grid forces, the lower recovered and the upper failed. When
+    every grid force below the first failure recovers (the scan's own premise), that is the
+    scan's bracket, so the lookahead and the bisection to ``PushProtocol.resolution`` that
+    follow, shared by both, run the same trials and give the same maximum.
 
     Args:
         config: its ``push`` protocol gives the force grid and the bisection resolution [N].
-        batch: grid forces tried per round of the upward scan.
+        batch: grid forces tried per round of the upward scan (the seeded search tries two,
+            then one per round).
         lookahead: grid forces tried above the first failure.
+        seed: where to start looking for the grid bracket [N] (None: scan from the bottom).
 
     Raises:
-        ParameterError: no failure below 100 kN.
+        ParameterError: no failure below 100 kN, or a negative or non-finite seed.
     """
-    proto = config.push
-    grid = proto.grid
+    grid = config.push.grid
     trials: list[Trial] = []
+    if seed is None:
+        last_ok, failed, reason = yield from _scan_up(grid, batch, trials)
+    else:
+        if not (np.isfinite(seed) and seed >= 0):
+            raise ParameterError(f"the search's seed must be a finite non-negative force [N], got {seed}")
+        last_ok, failed, reason = yield from _bracket_from(seed, grid, trials)
+    # Look past the first failure for recoveries (non-monotone behaviour).
+    known = {t.force for t in trials}
+    beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]
+    if beyond:
+        trials += yield beyond
+    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
+    lo, hi = last_ok, failed
+    while hi - lo > config.push.resolution:
+        mid = round(0.5 * (lo + hi), 6)
+        (trial,) = yield [mid]
+        trials.append(trial)
+        if trial.recovered:
+            lo = mid
+        else:
+            hi, reason = mid, trial.reason
+    return lo, failed, reason, non_monotone, trials
+
+
+#: A bracketing phase: yields forces, receives trials, returns (last recovered, first failed, its reason).
+_Bracket = Generator[list[float], list[Trial], tuple[float, float, str]]
+
+
+def _check_ceiling(force: float) -> None:
+    if force > _FORCE_CEILING:
+        raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
+
+
+def _scan_up(grid: float, batch: int, trials: list[Trial]) -> _Bracket:
+    """The grid scan from the bottom, ``batch`` forces per round, to the first failure."""
     last_ok, failed, reason = 0.0, None, ""
     k = 1
     while failed is None:
@@ -155,24 +202,55 @@ def max_push_search(config: Config, batch: int, lookahead: int) -> Search:
                 else:
                     failed, reason = trial.force, trial.reason
         k += batch
-        if k * grid > _FORCE_CEILING:
-            raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
-    # Look past the first failure for recoveries (non-monotone behaviour).
-    known = {t.force for t in trials}
-    beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]
-    if beyond:
-        trials += yield beyond
-    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
-    lo, hi = last_ok, failed
-    while hi - lo > proto.resolution:
-        mid = round(0.5 * (lo + hi), 6)
-        (trial,) = yield [mid]
-        trials.append(trial)
-        if trial.recovered:
+        if failed is None:
+            _check_ceiling(k * grid)
+    return last_ok, failed, reason
+
+
+def _bracket_from(seed: float, grid: float, trials: list[Trial]) -> _Bracket:
+    """Two adjacent grid forces, the lower recovered (0 N counts as recovered), the upper failed, from ``seed``.
+
+    Works on grid indices k (force k * grid): the seed's own bracket first, then galloping
+    (steps doubling) away from it on the side the first trials point to, then bisection.
+    """
+    by_k: dict[int, Trial] = {}
+
+    def run(ks: list[int]) -> Generator[list[float], list[Trial], None]:
+        results = yield [grid * k for k in ks]
+        trials.extend(results)
+        by_k.update(zip(ks, results, strict=True))
+
+    lo = int(np.floor(seed / grid))
+    hi = lo + 1
+    _check_ceiling(hi * grid)
+    yield from run([k for k in (lo, hi) if k >= 1])
+    if lo >= 1 and not by_k[lo].recovered:  # the maximum is below the seed's bracket: gallop down
+        hi, step = lo, 1
+        while True:
+            lo = max(hi - step, 0)
+            if lo == 0:
+                break
+            yield from run([lo])
+            if by_k[lo].recovered:
+                break
+            hi, step = lo, 2 * step
+    elif by_k[hi].recovered:  # above it: gallop up
+        lo, step = hi, 1
+        while True:
+            hi = lo + step
+            _check_ceiling(hi * grid)
+            yield from run([hi])
+            if not by_k[hi].recovered:
+                break
+            lo, step = hi, 2 * step
+    while hi - lo > 1:  # bisection on the grid
+        mid = (lo + hi) // 2
+        yield from run([mid])
+        if by_k[mid].recovered:
             lo = mid
         else:
-            hi, reason = mid, trial.reason
-    return lo, failed, reason, non_monotone, trials
+            hi = mid
+    return grid * lo, grid * hi, by_k[hi].reason
 
 
 class _Searches:

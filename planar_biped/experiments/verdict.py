@@ -22,6 +22,9 @@ from ..model.biped import Biped
 from ..sim.types import Touchdown
 from .analysis import COMPLIANCE_TOL
 
+#: The verdicts a push run can be judged by: 'commanded', the paper's (this module).
+VERDICTS = ("commanded",)
+
 
 def is_nominal(p1: float, pace: float, p1_star: float, proto: PushProtocol) -> bool:
     """Back at nominal: |p1 - p1*| < p1_tol [m] and |p2_dot - 1| < pace_tol, both two-sided."""
@@ -69,6 +72,8 @@ class PushMonitor:
         if info.qp_status == QPStatus.RELAXED:
             self.reason = (f"QP (17) infeasible at t={t:.3f} s: the least-violating p_ddot breaks (11) "
                            f"by {max(worst, 0.0):.3g}")
+        elif not np.isfinite(worst):  # NaN compares False with everything: judge it explicitly
+            self.reason = f"commanded u/wrench not finite at t={t:.3f} s"
         elif worst > COMPLIANCE_TOL:
             self.reason = f"commanded u/wrench violate (11) by {worst:.3g} at t={t:.3f} s"
         return self.done or self.reason is not None

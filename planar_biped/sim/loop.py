@@ -5,6 +5,11 @@ hold them for the period (or until a touchdown), tells the controller about touc
 and logs every tick. The tick grid stays k * dt: after a touchdown inside a period the
 controller is asked again at the impact instant for the rest of that period.
 
+A run whose controller returns a non-finite torque, or whose plant returns a non-finite
+state or wrench, ends there with an ``'invalid_torque'`` or ``'diverged'`` event
+(``types.ABORT_KINDS``) instead of an exception, and the log holds only finite ticks: a
+sweep's trial then ends in a verdict with a reason like any other failure.
+
 ``Simulator`` is the shorthand for the built-in plant: ``Simulator(biped, controller).run(state, 1.0)``.
 """
 
@@ -181,7 +186,16 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         if pause is not None and t_next > pause:
             break
         u = torque(t, current)
+        if not np.all(np.isfinite(u)):
+            log.events.append(Event(t, "invalid_torque", {"why": f"the controller returned torques {u!r}"}))
+            at.fallen = True
+            break
         step = plant.step(u, t_next)
+        if not _finite(step):
+            log.events.append(Event(t, "diverged", {"why": f"the plant's state or wrench became non-finite "
+                                                           f"holding u = {u!r} until t = {t_next:.4f} s"}))
+            at.fallen = True
+            break
         log.add(t, current, u, step, None if info is None else info())
         at.fallen = at.fallen or any(e.kind in FALL_KINDS for e in step.events)
         current = step.state
@@ -201,6 +215,12 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         if (at.fallen and stop_on_fall) or (stop is not None and stop(step.t, at.touchdowns)):
             break
     at.t, at.k, at.state = t, k, current
+
+
+def _finite(step: PlantStep) -> bool:
+    """Are the state and wrench a plant step reports finite? (one sum: NaN and inf propagate)."""
+    s = step.state
+    return bool(np.isfinite(s.x_sole + s.q1.sum() + s.dq1.sum() + step.wrench.sum()))
 
 
 def _touchdown_event(td: Touchdown) -> Event:

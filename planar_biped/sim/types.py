@@ -89,7 +89,9 @@ class Event:
 
     Attributes:
         t: when [s].
-        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff' or 'violation'.
+        kind: 'touchdown', 'impact_invalid', 'fall', 'scuff', 'violation', or one of
+            ``ABORT_KINDS``: 'invalid_torque' (the controller returned a non-finite torque)
+            or 'diverged' (the plant returned a non-finite state or wrench).
         info: details, by kind (e.g. 'why' for a fall).
     """
 
@@ -100,6 +102,9 @@ class Event:
 
 #: Event kinds that end a walk: the robot is down.
 FALL_KINDS = ("fall", "scuff")
+#: Event kinds that end any run, because it cannot go on: non-finite torques from the
+#: controller, or a non-finite state or wrench from the plant (the tick is not logged).
+ABORT_KINDS = ("invalid_torque", "diverged")
 
 
 @dataclass(frozen=True)
@@ -181,5 +186,5 @@ class SimLog:
         return [e for e in self.events if e.kind == "touchdown"]
 
     def fell(self) -> Event | None:
-        """The first fall or scuff, if any."""
-        return next((e for e in self.events if e.kind in FALL_KINDS), None)
+        """The first fall or scuff, or the event that aborted the run (``ABORT_KINDS``), if any."""
+        return next((e for e in self.events if e.kind in FALL_KINDS + ABORT_KINDS), None)

@@ -11,6 +11,7 @@ return the (closed) ``matplotlib.figure.Figure`` so that callers and tests can i
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -345,3 +346,65 @@ def _save(fig, path: str | Path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def direction_label(angle: float) -> str:
+    """'forward (0 deg)', 'backward (180 deg)', or 'at 30 deg' [deg from forward, counter-clockwise seen from -y]."""
+    names = {0.0: "forward", 180.0: "backward", 90.0: "upward", -90.0: "downward"}
+    return f"{names[angle]} ({angle:g} deg)" if angle in names else f"at {angle:g} deg from forward"
+
+
+def figure_robustness(result, path: str | Path, paper: dict[str, float] | None = None):
+    """The robustness map: maximum recoverable push against the push's phase in the step.
+
+    One panel per direction, one line per strategy; the right axis reads the same maximum
+    as an impulse (force x duration). The paper's maxima (section 5.1: forward, at
+    mid-step) are marked at the protocol's phase in the forward panel. Cells that raised
+    are gaps in their lines.
+
+    Args:
+        result: an ``experiments.robustness.RobustnessMap``.
+        path: PNG file to write; parent directories are created.
+        paper: the paper's maximum push per strategy [N] (default ``PAPER_MAX_PUSH``).
+
+    Returns:
+        The ``matplotlib.figure.Figure``, already saved and closed.
+    """
+    from ..control.controller import STRATEGIES
+    from ..experiments.sweep import PAPER_MAX_PUSH
+
+    paper = PAPER_MAX_PUSH if paper is None else paper
+    s = result.settings
+    duration = s.push_duration
+    colours = {strategy: f"C{i}" for i, strategy in enumerate(STRATEGIES)}
+    n = len(s.directions)
+    fig, axes = plt.subplots(1, n, figsize=(5.6 * n, 4.6), squeeze=False)
+    for ax, angle in zip(axes[0], s.directions, strict=True):
+        for strategy in s.strategies:
+            cells = [result.cells.get((p, angle, strategy)) for p in s.phases]
+            ax.plot(s.phases, [np.nan if c is None else c.max_push_N for c in cells], "o-", ms=4, lw=1.5,
+                    color=colours[strategy], label=f"{strategy}")
+        if angle == 0.0:
+            phase = s.config.push.phase
+            for strategy in s.strategies:
+                ax.plot(phase, paper[strategy], "*", ms=13, mfc="none", mew=1.3, color=colours[strategy])
+            ax.plot([], [], "*", ms=11, mfc="none", color="0.3", label="the paper's, forward at mid-step (section 5.1)")
+            ax.axvline(phase, color="0.6", lw=0.8, ls=":")
+        ax.set_title(f"push {direction_label(angle)}", fontsize=10)
+        ax.set_xlabel(f"push start: p2 / T* in step {s.config.push.step} [-]")
+        ax.set_ylabel("maximum recoverable push [N]")
+        ax.set_xlim(-0.02, 1.0)
+        ax.set_ylim(bottom=0.0)
+        ax.grid(alpha=0.3)
+        ax.secondary_yaxis("right", functions=(lambda f: f * duration, lambda i: i / duration)).set_ylabel(
+            "as an impulse [N s]")
+    handles: dict[str, Any] = {}
+    for ax in axes[0]:
+        handles.update(zip(ax.get_legend_handles_labels()[1], ax.get_legend_handles_labels()[0], strict=True))
+    fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=len(handles), fontsize=9,
+               frameon=False)
+    fig.suptitle(f"Robustness map: {duration * 1e3:g} ms push at the trunk's centre of mass, "
+                 f"engine '{s.engine}', {s.verdict} verdict", fontsize=11)
+    fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
+    _save(fig, path)
+    return fig
