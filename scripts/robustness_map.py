@@ -97,8 +97,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="the map file, rewritten after every finished cell")
     parser.add_argument("--resume", action="store_true", help="continue the map in --out (same options)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing --out by a new map")
-    parser.add_argument("--full-scan", action="store_true",
-                        help="scan every cell from the bottom of the grid instead of from its neighbour's maximum")
+    parser.add_argument("--no-seeding", action="store_true",
+                        help="ask for one grid force a round in every cell instead of seeding it with its "
+                             "neighbour's maximum (fewer trials, more rounds; the same cells)")
     parser.add_argument("--figure", type=cli.output_file, metavar="PATH", help="write the map's figure (PNG)")
     parser.add_argument("--random", type=cli.number("int", 1), metavar="N",
                         help="instead of the map, run N random pushes (config.RandomPushes) and count how they ended")
@@ -120,7 +121,7 @@ def main(argv: list[str] | None = None) -> int:
 def _map(args: argparse.Namespace, executor: Any) -> int:
     settings = MapSettings(phases=args.phases, directions=args.directions, strategies=tuple(args.strategies),
                            duration=args.duration, engine=args.engine, verdict=args.verdict, urdf=args.urdf,
-                           config=DEFAULT, family_path=args.family, seeded=not args.full_scan)
+                           config=DEFAULT, family_path=args.family, seeded=not args.no_seeding)
     cells = len(settings.cells())
     bar = tqdm(total=cells, desc="map cells", unit="cell")
 

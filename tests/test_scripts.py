@@ -20,7 +20,7 @@ def run(script: str, *args: str) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.parametrize("script", ["optimize_gaits.py", "push_sweep.py", "avoid_hole.py", "play.py",
-                                    "make_figures.py", "bench.py"])
+                                    "make_figures.py", "bench.py", "robustness_map.py"])
 def test_every_script_has_help(script):
     out = run(script, "--help")
     assert out.returncode == 0, out.stderr
@@ -32,6 +32,12 @@ def test_every_script_has_help(script):
     ("push_sweep.py", ["--duration", "-1"], "duration"),
     ("avoid_hole.py", ["--delta", "0.5"], "outside the family's domain"),
     ("play.py", ["--run", "push", "--force", "-5", "--json", "x.json"], "--force"),
+    ("robustness_map.py", ["--phases", "0.5,1.5"], "every phase must be in [0, 1)"),
+    ("robustness_map.py", ["--phases", "0"], "positive integer"),
+    ("robustness_map.py", ["--directions", "forward,sideways"], "push direction must be"),
+    ("robustness_map.py", ["--scheduler", "http://localhost:8786"], "tcp://HOST:PORT"),
+    ("robustness_map.py", ["--engine", "bullet"], "invalid choice"),
+    ("robustness_map.py", ["--random", "5", "--resume"], "--random runs no map"),
 ])
 def test_bad_input_is_one_clear_line(script, args, message):
     out = run(script, *args)
@@ -46,7 +52,8 @@ OUTPUTS = [
     ("play.py", "--html", []), ("play.py", "--json", []), ("make_figures.py", "--out", []),
     ("make_figures.py", "--json", []), ("optimize_gaits.py", "--out", []), ("optimize_gaits.py", "--json", []),
     ("optimize_gaits.py", "--figures", []), ("bench.py", "--json", []), ("viewer_png.py", "--out", []),
-    ("viewer_png.py", "--json", []),
+    ("viewer_png.py", "--json", []), ("robustness_map.py", "--out", []), ("robustness_map.py", "--json", []),
+    ("robustness_map.py", "--figure", []),
 ]
 
 
@@ -80,3 +87,27 @@ def test_play_writes_a_json_summary(tmp_path):
     _, family = load_setup()
     # (to a few µm: the 1 kHz tracking error of ~3e-6 rad moves the landing foot by that much).
     assert all(abs(td["step_m"] - family.p1_star) < 2e-5 for td in summary["touchdowns"])
+
+
+def test_robustness_map_refuses_to_overwrite_a_map(tmp_path):
+    out = tmp_path / "map.json"
+    out.write_text("{}")
+    res = run("robustness_map.py", "--out", str(out))
+    assert res.returncode == 2 and "already holds a map" in res.stderr and "Traceback" not in res.stderr
+    assert out.read_text() == "{}"
+
+
+def test_robustness_map_writes_its_map_summary_and_figure(tmp_path):
+    """A one-cell map (backward, mid-step, pure tracking): the map file, the JSON summary, the figure."""
+    paths = {k: tmp_path / f"{k}" for k in ("map.json", "summary.json", "map.png")}
+    res = run("robustness_map.py", "--phases", "0.5", "--directions", "backward", "--strategies", "none",
+              "--out", str(paths["map.json"]), "--json", str(paths["summary.json"]), "--figure", str(paths["map.png"]))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(paths["summary.json"].read_text())
+    (cell,) = summary["cells"]
+    assert (cell["phase"], cell["direction_deg"], cell["strategy"]) == (0.5, 180.0, "none")
+    assert cell["impulse_Ns"] == cell["max_push_N"] * 0.025 and 0 < cell["max_push_N"] < cell["first_failure_N"]
+    assert summary["trials"] == cell["trials"] == len(cell["trial_log"]) and summary["wall_seconds"] > 0
+    assert summary["complete"] and json.loads(paths["map.json"].read_text())["cells"] == summary["cells"]
+    assert paths["map.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert f"{cell['max_push_N']:.0f}" in res.stdout

@@ -10,11 +10,15 @@ What keeps it cheap:
 * every trial resumes from the nominal walk saved where its push starts, simulated once
   per process, strategy and phase (``sweep.walk_to_push``), not from rest;
 * along each (direction, strategy) line the cell at the protocol's phase (or the phase
-  nearest it) is scanned from the bottom of the grid, exactly as ``push_sweep`` does, and
-  every other cell's search starts from its neighbour's maximum (towards that cell): it
-  finds the same grid bracket in a few trials when the maximum changes little from one
-  phase to the next. The seed of each cell is fixed by the plan, so a map comes out the
-  same however its cells are scheduled, interrupted and resumed.
+  nearest it) is searched first, exactly as ``push_sweep`` does, and every other cell's
+  search is seeded with its neighbour's maximum (the neighbour towards that cell): its
+  first round asks at once for every grid force up to the neighbour's bracket. A cell then
+  takes two or three rounds of trials instead of one per grid force, which is what lets
+  many workers share a map. It still tries every grid force below its own first failure
+  (the maximum can jump between neighbouring phases, and the response need not be
+  monotone: at phase 0.4, forward, under p1, 350-400 N fail while 475-600 N recover), so
+  each cell is exactly the unseeded search's. The seeds follow a fixed plan, so a map
+  comes out the same however its cells are scheduled, interrupted and resumed.
 
 What keeps it safe (``docs/protocols.md``, "The robustness map"):
 
@@ -40,9 +44,9 @@ import hashlib
 import json
 import multiprocessing
 import os
-import tempfile
 import time
 import traceback
+import uuid
 from collections import Counter
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
@@ -132,8 +136,8 @@ class MapSettings:
         urdf: the robot description every trial loads.
         family_path: its reference family.
         lookahead: grid forces tried above each cell's first failure (non-monotone recoveries).
-        seeded: start each cell's search from its neighbour's maximum (False: scan every
-            cell from the bottom of the grid, as ``push_sweep`` does, to check the seeding).
+        seeded: seed each cell's search with its neighbour's maximum (False: every cell
+            asks for one grid force a round, as ``push_sweep`` does); the cells are the same.
 
     Raises:
         ParameterError: an empty or out-of-range list, a repeated cell, an unknown strategy,
@@ -239,7 +243,7 @@ class CellResult:
         first_failure_N: the grid force that bracketed it from above [N].
         failure_reason: why the smallest failing force tried failed.
         non_monotone_N: forces above the first failure that recovered [N].
-        seed_N: the neighbour's maximum this cell's search started from [N] (None: scanned from the bottom).
+        seed_N: the neighbour's maximum this cell's search was seeded with [N] (None: not seeded).
         trials: every trial of the cell's search, in the order run.
     """
 
@@ -495,9 +499,10 @@ def write_atomic(path: str | Path, text: str) -> None:
     renamed over ``path`` (``os.replace``, atomic on POSIX and Windows).
     """
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.resolve().parent, prefix=f".{path.name}.", suffix=".tmp")
+    # An ordinary exclusive create (not mkstemp's 0600), so the file gets the umask's permissions.
+    tmp = path.resolve().parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp"
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+        with open(tmp, "x", encoding="utf-8") as handle:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())

@@ -133,66 +133,39 @@ Search = Generator[list[float], list[Trial], tuple[float, float, str, list[float
 def max_push_search(config: Config, batch: int, lookahead: int, seed: float | None = None) -> Search:
     """The maximum-push protocol as a coroutine, independent of how the trials are run.
 
-    Without ``seed`` the grid is scanned upward from its first force (``docs/protocols.md``).
     With ``seed``, a force [N] expected near the maximum (a neighbouring cell's maximum in a
-    robustness map), the grid bracket is searched from there instead: the two grid forces
-    around the seed first, then steps of 1, 2, 4... grid forces up or down, then a bisection
-    on the grid to two adjacent grid forces, the lower recovered and the upper failed. When
-    every grid force below the first failure recovers (the scan's own premise), that is the
-    scan's bracket, so the lookahead and the bisection to ``PushProtocol.resolution`` that
-    follow, shared by both, run the same trials and give the same maximum.
+    robustness map), the first round tries at once every grid force up to the seed's grid
+    bracket and ``lookahead`` beyond it; the scan then goes on, ``batch`` forces a round, as
+    without a seed. Every grid force below the first failure is still tried, so the grid
+    bracket, the bisection and the maximum are the unseeded scan's whatever the seed, also
+    where the response is not monotone (a failure below recoveries is never skipped). The
+    seed saves rounds, not trials: a cell's search takes one or two rounds of grid forces
+    instead of one per grid force, at the cost of the grid forces it overshoots.
 
     Args:
         config: its ``push`` protocol gives the force grid and the bisection resolution [N].
-        batch: grid forces tried per round of the upward scan (the seeded search tries two,
-            then one per round).
+        batch: grid forces tried per round of the upward scan.
         lookahead: grid forces tried above the first failure.
-        seed: where to start looking for the grid bracket [N] (None: scan from the bottom).
+        seed: where the maximum is expected [N] (None: no expectation).
 
     Raises:
         ParameterError: no failure below 100 kN, or a negative or non-finite seed.
     """
-    grid = config.push.grid
-    trials: list[Trial] = []
-    if seed is None:
-        last_ok, failed, reason = yield from _scan_up(grid, batch, trials)
-    else:
+    proto = config.push
+    grid = proto.grid
+    first = batch
+    if seed is not None:
         if not (np.isfinite(seed) and seed >= 0):
             raise ParameterError(f"the search's seed must be a finite non-negative force [N], got {seed}")
-        last_ok, failed, reason = yield from _bracket_from(seed, grid, trials)
-    # Look past the first failure for recoveries (non-monotone behaviour).
-    known = {t.force for t in trials}
-    beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]
-    if beyond:
-        trials += yield beyond
-    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
-    lo, hi = last_ok, failed
-    while hi - lo > config.push.resolution:
-        mid = round(0.5 * (lo + hi), 6)
-        (trial,) = yield [mid]
-        trials.append(trial)
-        if trial.recovered:
-            lo = mid
-        else:
-            hi, reason = mid, trial.reason
-    return lo, failed, reason, non_monotone, trials
-
-
-#: A bracketing phase: yields forces, receives trials, returns (last recovered, first failed, its reason).
-_Bracket = Generator[list[float], list[Trial], tuple[float, float, str]]
-
-
-def _check_ceiling(force: float) -> None:
-    if force > _FORCE_CEILING:
-        raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
-
-
-def _scan_up(grid: float, batch: int, trials: list[Trial]) -> _Bracket:
-    """The grid scan from the bottom, ``batch`` forces per round, to the first failure."""
+        # The seed's grid bracket ends at the first grid force above it.
+        first = max(batch, int(np.floor(seed / grid)) + 1 + lookahead)
+    trials: list[Trial] = []
     last_ok, failed, reason = 0.0, None, ""
-    k = 1
+    k, size = 1, first
     while failed is None:
-        forces = [grid * (k + i) for i in range(batch)]
+        if (k + size - 1) * grid > _FORCE_CEILING:
+            raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
+        forces = [grid * (k + i) for i in range(size)]
         results = yield forces
         trials += results
         for trial in results:
@@ -201,56 +174,23 @@ def _scan_up(grid: float, batch: int, trials: list[Trial]) -> _Bracket:
                     last_ok = trial.force
                 else:
                     failed, reason = trial.force, trial.reason
-        k += batch
-        if failed is None:
-            _check_ceiling(k * grid)
-    return last_ok, failed, reason
-
-
-def _bracket_from(seed: float, grid: float, trials: list[Trial]) -> _Bracket:
-    """Two adjacent grid forces, the lower recovered (0 N counts as recovered), the upper failed, from ``seed``.
-
-    Works on grid indices k (force k * grid): the seed's own bracket first, then galloping
-    (steps doubling) away from it on the side the first trials point to, then bisection.
-    """
-    by_k: dict[int, Trial] = {}
-
-    def run(ks: list[int]) -> Generator[list[float], list[Trial], None]:
-        results = yield [grid * k for k in ks]
-        trials.extend(results)
-        by_k.update(zip(ks, results, strict=True))
-
-    lo = int(np.floor(seed / grid))
-    hi = lo + 1
-    _check_ceiling(hi * grid)
-    yield from run([k for k in (lo, hi) if k >= 1])
-    if lo >= 1 and not by_k[lo].recovered:  # the maximum is below the seed's bracket: gallop down
-        hi, step = lo, 1
-        while True:
-            lo = max(hi - step, 0)
-            if lo == 0:
-                break
-            yield from run([lo])
-            if by_k[lo].recovered:
-                break
-            hi, step = lo, 2 * step
-    elif by_k[hi].recovered:  # above it: gallop up
-        lo, step = hi, 1
-        while True:
-            hi = lo + step
-            _check_ceiling(hi * grid)
-            yield from run([hi])
-            if not by_k[hi].recovered:
-                break
-            lo, step = hi, 2 * step
-    while hi - lo > 1:  # bisection on the grid
-        mid = (lo + hi) // 2
-        yield from run([mid])
-        if by_k[mid].recovered:
+        k, size = k + size, batch
+    # Look past the first failure for recoveries (non-monotone behaviour).
+    known = {t.force for t in trials}
+    beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]
+    if beyond:
+        trials += yield beyond
+    non_monotone = sorted(t.force for t in trials if t.recovered and t.force > failed)
+    lo, hi = last_ok, failed
+    while hi - lo > proto.resolution:
+        mid = round(0.5 * (lo + hi), 6)
+        (trial,) = yield [mid]
+        trials.append(trial)
+        if trial.recovered:
             lo = mid
         else:
-            hi = mid
-    return grid * lo, grid * hi, by_k[hi].reason
+            hi, reason = mid, trial.reason
+    return lo, failed, reason, non_monotone, trials
 
 
 class _Searches:

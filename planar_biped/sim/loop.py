@@ -15,6 +15,7 @@ sweep's trial then ends in a verdict with a reason like any other failure.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -218,9 +219,13 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
 
 
 def _finite(step: PlantStep) -> bool:
-    """Are the state and wrench a plant step reports finite? (one sum: NaN and inf propagate)."""
-    s = step.state
-    return bool(np.isfinite(s.x_sole + s.q1.sum() + s.dq1.sum() + step.wrench.sum()))
+    """Are the state and wrench a plant step reports finite?
+
+    One sum of squares: NaN and inf propagate into it, and squares never meet as inf - inf,
+    so a diverged step raises no floating-point warning on the way (and this is cheap per tick).
+    """
+    s, w = step.state, step.wrench
+    return math.isfinite(s.x_sole + float(s.q1 @ s.q1) + float(s.dq1 @ s.dq1) + float(w @ w))
 
 
 def _touchdown_event(td: Touchdown) -> Event:

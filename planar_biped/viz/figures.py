@@ -359,8 +359,9 @@ def figure_robustness(result, path: str | Path, paper: dict[str, float] | None =
 
     One panel per direction, one line per strategy; the right axis reads the same maximum
     as an impulse (force x duration). The paper's maxima (section 5.1: forward, at
-    mid-step) are marked at the protocol's phase in the forward panel. Cells that raised
-    are gaps in their lines.
+    mid-step) are marked at the protocol's phase in the forward panel. A dotted segment
+    rises from a cell's first failure to the highest force that recovered above it (a
+    non-monotone response). Cells that raised are gaps in their lines.
 
     Args:
         result: an ``experiments.robustness.RobustnessMap``.
@@ -384,6 +385,11 @@ def figure_robustness(result, path: str | Path, paper: dict[str, float] | None =
             cells = [result.cells.get((p, angle, strategy)) for p in s.phases]
             ax.plot(s.phases, [np.nan if c is None else c.max_push_N for c in cells], "o-", ms=4, lw=1.5,
                     color=colours[strategy], label=f"{strategy}")
+            for c in cells:  # forces above the first failure that recovered again
+                if c is not None and c.non_monotone_N:
+                    ax.plot([c.phase, c.phase], [c.first_failure_N, max(c.non_monotone_N)], ":", lw=1.5,
+                            color=colours[strategy])
+                    ax.plot(c.phase, max(c.non_monotone_N), "v", ms=5, color=colours[strategy])
         if angle == 0.0:
             phase = s.config.push.phase
             for strategy in s.strategies:
@@ -401,6 +407,8 @@ def figure_robustness(result, path: str | Path, paper: dict[str, float] | None =
     handles: dict[str, Any] = {}
     for ax in axes[0]:
         handles.update(zip(ax.get_legend_handles_labels()[1], ax.get_legend_handles_labels()[0], strict=True))
+    if any(c.non_monotone_N for c in result.cells.values()):
+        (handles["recovers again above its first failure"],) = axes[0][0].plot([], [], ":v", ms=5, color="0.3")
     fig.legend(list(handles.values()), list(handles), loc="lower center", ncol=len(handles), fontsize=9,
                frameon=False)
     fig.suptitle(f"Robustness map: {duration * 1e3:g} ms push at the trunk's centre of mass, "
