@@ -9,12 +9,15 @@ its worker processes killed: each must give exactly the reference's cells.
 from __future__ import annotations
 
 import json
+import math
 import os
 import signal
 import socket
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
+from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
 
@@ -145,9 +148,11 @@ def test_a_seeded_search_gives_the_scans_bracket_and_bisection_whatever_the_seed
         s_tried = [f for r in s_rounds for f in r]
         assert [f for f in s_tried if f % grid] == bisection, seed  # the very same bisection
         assert {failed + grid, failed + 2 * grid} <= set(s_tried), seed  # and its lookahead
-        grid_rounds = [r for r in s_rounds if all(f % grid == 0 for f in r)]
+        grid_rounds = len([r for r in s_rounds if all(f % grid == 0 for f in r)])
         if seed >= failed - grid:  # a seed at or above the bracket: one round of grid forces, not one per force
-            assert len(grid_rounds) == 1 < len(rounds) - len(bisection) or failed <= 2 * grid
+            assert grid_rounds == 1
+        else:  # below it: then rounds of 1, 2, 4... grid forces
+            assert grid_rounds <= 2 + math.log2((failed - seed) / grid), seed
 
 
 def test_a_seed_must_be_a_force_and_a_search_must_find_a_failure():
@@ -178,16 +183,17 @@ def test_the_paper_cell_is_push_sweeps_number_and_seeding_from_a_neighbour_finds
             seed = result.cell(0.4, "forward", strategy).max_push_N
             search = max_push_search(DEFAULT, 1, 2, seed=seed)
             forces = next(search)
-            rounds = 0
+            grid_rounds = 0
             try:
                 while True:
-                    rounds += 1
+                    grid_rounds += all(f % DEFAULT.push.grid == 0 for f in forces)
                     trials = list(pool.map(run_trial, [settings.spec(cell.key, f) for f in forces]))
                     forces = search.send(trials)
             except StopIteration as stop:
                 best, failed, reason, _, _ = stop.value
             assert (best, failed, reason) == (cell.max_push_N, cell.first_failure_N, cell.failure_reason)
-            assert rounds < len(cell.trials) / 2  # the unseeded scan's rounds: one per trial
+            # Unseeded, the scan took one round per grid force up to its first failure.
+            assert grid_rounds < cell.first_failure_N / DEFAULT.push.grid / 2
 
 
 # -- settings and small pieces --------------------------------------------------------------
@@ -308,6 +314,33 @@ def test_a_non_finite_commanded_wrench_fails_the_verdict():
     res = push_run(300.0, "both", biped=biped, family=family,
                    controller_factory=lambda b, f, s, c: NaNInfo(b, f, s, c.control, c.sim.dt))
     assert not res.recovered and res.reason.startswith("commanded u/wrench not finite at t=1.1")
+
+
+#: Random pushes (``random_specs``) that once raised when a run went on past its first failure,
+#: as a physical verdict lets it: (seed, index, run until the first fall or on after it).
+RAISED_PAST_FAILURE = [(5, 90, True), (5, 125, True), (9, 159, False)]
+
+
+@pytest.mark.parametrize("seed, index, stop_on_fall", RAISED_PAST_FAILURE)
+def test_runs_that_go_on_past_their_first_failure_end_cleanly(seed, index, stop_on_fall):
+    """Relaxed QPs drive p1 out of the family's domain; a robot on the ground diverges: no exception, a finite log.
+
+    The first two once raised (the family evaluated outside its domain), the third once
+    raised from the impact law (its pre-impact state no longer finite).
+    """
+    from planar_biped.experiments import protocol_push, run_closed_loop
+
+    biped, family = load_setup()
+    spec = random_specs(index + 1, seed)[index]
+    push = protocol_push(spec.force, family.T_star, spec.direction, spec.phase, spec.duration)
+    run = run_closed_loop(biped, family, spec.strategy, DEFAULT, push.end + 1.0, pushes=[push],
+                          stop_on_fall=stop_on_fall)
+    log, (lo, hi) = run.log, DEFAULT.control.p1_domain
+    assert np.all((lo <= log.controller["p"][:, 0]) & (log.controller["p"][:, 0] <= hi))
+    assert all(np.all(np.isfinite(a)) for a in (log.q1, log.dq1, log.u, log.wrench, *log.controller.values()))
+    assert np.any(log.controller["qp_status"] == 2)  # it did go on past a relaxed QP
+    if not stop_on_fall:
+        assert any(e.kind == "diverged" and "non-finite" in e.info["why"] for e in log.events)
 
 
 def test_nan_fields_finds_a_nan_anywhere_in_a_log():
@@ -485,12 +518,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture(scope="module")
-def dask_cluster(tmp_path_factory):
-    """A Dask scheduler and two one-thread workers, each a subprocess bound to 127.0.0.1, always torn down."""
+@contextmanager
+def _cluster(work: Path, threads: Sequence[int]):
+    """A Dask scheduler and one worker per entry of ``threads`` (its thread count), always torn down.
+
+    Each is a subprocess bound to 127.0.0.1 (its dashboard too); yields the scheduler's
+    address and the processes.
+    """
     from distributed import Client
 
-    work = tmp_path_factory.mktemp("dask")
     address = f"tcp://127.0.0.1:{_free_port()}"
     env = {**_env(), "DASK_TEMPORARY_DIRECTORY": str(work)}
     procs: list[subprocess.Popen] = []
@@ -503,16 +539,15 @@ def dask_cluster(tmp_path_factory):
     try:
         start("distributed.cli.dask_scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
               "--no-dashboard", "--dashboard-address", "127.0.0.1:0", log="scheduler.log")
-        for i in range(2):
-            start("distributed.cli.dask_worker", address, "--host", "127.0.0.1", "--nthreads", "1",
+        for i, n in enumerate(threads):
+            start("distributed.cli.dask_worker", address, "--host", "127.0.0.1", "--nthreads", str(n),
                   "--no-dashboard", "--dashboard-address", "127.0.0.1:0", "--name", f"worker-{i}",
-                  "--local-directory", str(work / f"worker-{i}"),
-                  log=f"worker-{i}.log")
+                  "--local-directory", str(work / f"worker-{i}"), log=f"worker-{i}.log")
         with Client(address, timeout=60, set_as_default=False) as client:
-            client.wait_for_workers(2, timeout=120)
+            client.wait_for_workers(len(threads), timeout=120)
         yield address, procs
     finally:
-        for proc in reversed(procs):  # workers (and their nannies' children), then the scheduler
+        for proc in reversed(procs):  # workers (a nanny and its worker process: one group), then the scheduler
             try:
                 os.killpg(proc.pid, signal.SIGTERM)
             except ProcessLookupError:
@@ -524,6 +559,25 @@ def dask_cluster(tmp_path_factory):
                 pass
             _kill_group(proc)
             proc.wait(timeout=20)
+
+
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """A scheduler and two one-thread workers on 127.0.0.1."""
+    with _cluster(tmp_path_factory.mktemp("dask"), [1, 1]) as cluster:
+        yield cluster
+
+
+def test_a_cluster_whose_workers_run_several_threads_is_refused(tmp_path):
+    """Trials in one process share the robot's models: a two-thread worker would mix them up."""
+    from planar_biped.experiments.robustness import cluster_executor
+
+    with _cluster(tmp_path, [2]) as (address, _):
+        with pytest.raises(ParameterError, match="runs 2 threads.*--nthreads 1"):
+            with cluster_executor(address):
+                pass
+        out = _run("--scheduler", address, "--phases", "0.5", "--strategies", "none", "--out", str(tmp_path / "m.json"))
+    assert out.returncode == 2 and "--nthreads 1" in out.stderr and not (tmp_path / "m.json").exists()
 
 
 def test_the_cluster_listens_on_127_0_0_1_only(dask_cluster):

@@ -241,7 +241,11 @@ class AdaptiveController:
             h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
         hh = 0.5 * h * h
         dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
-        qd, J, n = self.family.evaluate((p1 + h * dp1 + hh * ddp1, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
+        # Clamped into the domain as p1 itself is (_advance): after an infeasible QP the
+        # least-violating p1_ddot may point out of it, and the family exists only inside.
+        lo, hi = self.config.p1_domain
+        pm1 = min(max(p1 + h * dp1 + hh * ddp1, lo), hi)
+        qd, J, n = self.family.evaluate((pm1, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
         # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
         qs, vs = self._q[side], self._v[side]
         sje, sce, qs[3:], vs[3:] = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,

@@ -12,13 +12,14 @@ What keeps it cheap:
 * along each (direction, strategy) line the cell at the protocol's phase (or the phase
   nearest it) is searched first, exactly as ``push_sweep`` does, and every other cell's
   search is seeded with its neighbour's maximum (the neighbour towards that cell): its
-  first round asks at once for every grid force up to the neighbour's bracket. A cell then
-  takes two or three rounds of trials instead of one per grid force, which is what lets
-  many workers share a map. It still tries every grid force below its own first failure
-  (the maximum can jump between neighbouring phases, and the response need not be
-  monotone: at phase 0.4, forward, under p1, 350-400 N fail while 475-600 N recover), so
-  each cell is exactly the unseeded search's. The seeds follow a fixed plan, so a map
-  comes out the same however its cells are scheduled, interrupted and resumed.
+  first round asks at once for every grid force up to the neighbour's bracket, then rounds
+  of 1, 2, 4... grid forces if the maximum has risen. A cell then takes a few rounds of
+  trials instead of one per grid force, which is what lets many workers share a map. It
+  still tries every grid force below its own first failure (the maximum can jump between
+  neighbouring phases, and the response need not be monotone: at phase 0.4, forward,
+  under p1, 350-400 N fail while 475-600 N recover), so each cell is exactly the
+  unseeded search's. The seeds follow a fixed plan, so a map comes out the same however
+  its cells are scheduled, interrupted and resumed.
 
 What keeps it safe (``docs/protocols.md``, "The robustness map"):
 
@@ -275,7 +276,8 @@ class CellResult:
                 "first_failure_N": self.first_failure_N, "failure_reason": self.failure_reason,
                 "non_monotone_N": self.non_monotone_N, "seed_N": self.seed_N,
                 "physical_violation_at_max": self.physical_violation_at_max, "trials": len(self.trials),
-                "trial_log": [t._asdict() for t in self.trials]}
+                "trial_log": [{"force": t.force, "recovered": t.recovered, "reason": t.reason,
+                               "physical_violation": t.physical_violation} for t in self.trials]}
 
     @classmethod
     def from_json(cls, data: dict[str, Any]) -> CellResult:
@@ -872,9 +874,10 @@ def check_scheduler_address(address: str) -> str:
 
 def worker_identity(urdf: str, family_path: str) -> dict[str, Any]:
     """What a worker would run the trials with: the package's version and the robot files' SHA-256."""
-    from .. import __version__
+    import planar_biped
 
-    return {"version": __version__, "urdf_sha256": file_sha256(urdf), "family_sha256": file_sha256(family_path)}
+    return {"version": planar_biped.__version__, "urdf_sha256": file_sha256(urdf),
+            "family_sha256": file_sha256(family_path)}
 
 
 @contextmanager

@@ -135,12 +135,14 @@ def max_push_search(config: Config, batch: int, lookahead: int, seed: float | No
 
     With ``seed``, a force [N] expected near the maximum (a neighbouring cell's maximum in a
     robustness map), the first round tries at once every grid force up to the seed's grid
-    bracket and ``lookahead`` beyond it; the scan then goes on, ``batch`` forces a round, as
-    without a seed. Every grid force below the first failure is still tried, so the grid
-    bracket, the bisection and the maximum are the unseeded scan's whatever the seed, also
-    where the response is not monotone (a failure below recoveries is never skipped). The
-    seed saves rounds, not trials: a cell's search takes one or two rounds of grid forces
-    instead of one per grid force, at the cost of the grid forces it overshoots.
+    bracket and ``lookahead`` beyond it; if none fails, the scan goes on in rounds of
+    ``batch``, 2 ``batch``, 4 ``batch``... grid forces (without a seed: ``batch`` each
+    round). Every grid force below the first failure is still tried, so the grid bracket,
+    the bisection and the maximum are the unseeded scan's whatever the seed, also where the
+    response is not monotone (a failure below recoveries is never skipped). The seed saves
+    rounds, not trials: one round of grid forces when the maximum has not risen above the
+    seed's bracket, a few more when it has, instead of one per grid force, at the cost of
+    the grid forces it overshoots.
 
     Args:
         config: its ``push`` protocol gives the force grid and the bisection resolution [N].
@@ -153,15 +155,15 @@ def max_push_search(config: Config, batch: int, lookahead: int, seed: float | No
     """
     proto = config.push
     grid = proto.grid
-    first = batch
+    first, growth = batch, 1
     if seed is not None:
         if not (np.isfinite(seed) and seed >= 0):
             raise ParameterError(f"the search's seed must be a finite non-negative force [N], got {seed}")
         # The seed's grid bracket ends at the first grid force above it.
-        first = max(batch, int(np.floor(seed / grid)) + 1 + lookahead)
+        first, growth = max(batch, int(np.floor(seed / grid)) + 1 + lookahead), 2
     trials: list[Trial] = []
     last_ok, failed, reason = 0.0, None, ""
-    k, size = 1, first
+    k, size, step = 1, first, batch
     while failed is None:
         if (k + size - 1) * grid > _FORCE_CEILING:
             raise ParameterError("no failure below 100 kN: the push sweep cannot bracket the maximum")
@@ -174,7 +176,7 @@ def max_push_search(config: Config, batch: int, lookahead: int, seed: float | No
                     last_ok = trial.force
                 else:
                     failed, reason = trial.force, trial.reason
-        k, size = k + size, batch
+        k, size, step = k + size, step, step * growth
     # Look past the first failure for recoveries (non-monotone behaviour).
     known = {t.force for t in trials}
     beyond = [f for f in (failed + grid * (i + 1) for i in range(lookahead)) if f not in known]

@@ -5,8 +5,9 @@ hold them for the period (or until a touchdown), tells the controller about touc
 and logs every tick. The tick grid stays k * dt: after a touchdown inside a period the
 controller is asked again at the impact instant for the rest of that period.
 
-A run whose controller returns a non-finite torque, or whose plant returns a non-finite
-state or wrench, ends there with an ``'invalid_torque'`` or ``'diverged'`` event
+A run whose controller returns a non-finite torque, or whose plant returns (or, with a
+``StateError``, reports) a non-finite state or wrench, ends there with an
+``'invalid_torque'`` or ``'diverged'`` event
 (``types.ABORT_KINDS``) instead of an exception, and the log holds only finite ticks: a
 sweep's trial then ends in a verdict with a reason like any other failure.
 
@@ -23,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..config import DEFAULT, SimConfig
-from ..errors import ParameterError
+from ..errors import ParameterError, StateError
 from ..model.biped import Biped
 from ..model.coordinates import NQ1, check_vector
 from ..model.state import State
@@ -191,7 +192,14 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
             log.events.append(Event(t, "invalid_torque", {"why": f"the controller returned torques {u!r}"}))
             at.fallen = True
             break
-        step = plant.step(u, t_next)
+        try:
+            step = plant.step(u, t_next)
+        except StateError as exc:  # the plant's own check found its state non-finite (e.g. before an impact)
+            if np.shape(u) != (NQ1,):  # torques of the wrong size: the controller's bug, not a diverged plant
+                raise
+            log.events.append(Event(t, "diverged", {"why": str(exc)}))
+            at.fallen = True
+            break
         if not _finite(step):
             log.events.append(Event(t, "diverged", {"why": f"the plant's state or wrench became non-finite "
                                                            f"holding u = {u!r} until t = {t_next:.4f} s"}))
