@@ -32,7 +32,7 @@ __version__ = "0.1.0"
 _EXPORTS = {
     # configuration and errors
     "Config": "config", "ContactConfig": "config", "GaitConfig": "config", "ControlConfig": "config",
-    "SimConfig": "config", "PushProtocol": "config", "DEFAULT": "config",
+    "SimConfig": "config", "PushProtocol": "config", "RandomPushes": "config", "DEFAULT": "config",
     "PlanarBipedError": "errors", "RobotModelError": "errors", "StateError": "errors",
     "ParameterError": "errors", "FamilyError": "errors", "OptimisationError": "errors",
     # the robot
@@ -56,6 +56,7 @@ _EXPORTS = {
     "pushes_run": "experiments", "push_sweep": "experiments", "hole_run": "experiments",
     "run_closed_loop": "experiments", "WalkResult": "experiments", "PushResult": "experiments",
     "HoleResult": "experiments", "MaxPush": "experiments", "PAPER_MAX_PUSH": "experiments",
+    "robustness_map": "experiments", "MapSettings": "experiments", "RobustnessMap": "experiments",
 }
 
 __all__ = [
@@ -78,6 +79,7 @@ __all__ = [
     "GaitOptimiser",
     "HoleResult",
     "ImpactResult",
+    "MapSettings",
     "MaxPush",
     "OptimisationError",
     "PAPER_MAX_PUSH",
@@ -91,10 +93,12 @@ __all__ = [
     "Q1_NAMES",
     "QPResult",
     "QPStatus",
+    "RandomPushes",
     "ReducedDynamics",
     "ReferenceFamily",
     "RigidPlant",
     "RobotModelError",
+    "RobustnessMap",
     "STRATEGIES",
     "SimConfig",
     "SimLog",
@@ -116,6 +120,7 @@ __all__ = [
     "push_run",
     "push_sweep",
     "pushes_run",
+    "robustness_map",
     "run_closed_loop",
     "save_family",
     "simulate",
@@ -136,7 +141,16 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
-    from .config import DEFAULT, Config, ContactConfig, ControlConfig, GaitConfig, PushProtocol, SimConfig
+    from .config import (
+        DEFAULT,
+        Config,
+        ContactConfig,
+        ControlConfig,
+        GaitConfig,
+        PushProtocol,
+        RandomPushes,
+        SimConfig,
+    )
     from .control import STRATEGIES, AccelerationQP, AdaptiveController, QPResult, QPStatus, TickInfo
     from .errors import (
         FamilyError,
@@ -149,14 +163,17 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
     from .experiments import (
         PAPER_MAX_PUSH,
         HoleResult,
+        MapSettings,
         MaxPush,
         PushResult,
+        RobustnessMap,
         WalkResult,
         hole_run,
         load_setup,
         push_run,
         push_sweep,
         pushes_run,
+        robustness_map,
         run_closed_loop,
         steady_walk,
     )

@@ -896,7 +896,11 @@ def cluster_executor(address: str, urdf: str | Path = BIPED7_URDF,
     from distributed import Client
 
     check_scheduler_address(address)
-    client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    try:
+        client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
+    except OSError as exc:
+        raise OSError(f"no Dask scheduler answers at {address} ({exc}): start one (dask scheduler), "
+                      "or check the address") from None
     try:
         threads = client.nthreads()
         if not threads:
