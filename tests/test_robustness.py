@@ -430,8 +430,13 @@ def test_interrupted_and_killed_maps_resume_to_the_same_cells(reference, tmp_pat
     proc = _start(*args, "--resume")
     try:
         _wait_for_cells(out, len(first["cells"]) + 2, proc)
+        left = psutil.Process(proc.pid).children(recursive=True)  # its fork server and worker processes
+        assert len(left) >= 3
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=60)
+        # Nothing is left behind: the workers notice the map is gone (and the fork server follows).
+        _, alive = psutil.wait_procs(left, timeout=20)
+        assert not alive, alive
     finally:
         _kill_group(proc)
     second = _read(out)

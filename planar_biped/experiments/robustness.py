@@ -45,6 +45,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import threading
 import time
 import traceback
 import uuid
@@ -77,6 +78,8 @@ MAP_DIRECTIONS = (0.0, 180.0)
 #: A trial whose worker process died this many times is reported as an error instead of being
 #: run again (Dask's default ``distributed.scheduler.allowed-failures`` is the same).
 MAX_WORKER_DEATHS = 3
+#: How often a local worker checks that the map's process is still there [s].
+WATCH_PERIOD = 1.0
 #: How long to wait for a Dask scheduler to answer [s].
 CONNECT_TIMEOUT = 30.0
 #: The map file's format name and version.
@@ -393,12 +396,30 @@ class SerialExecutor(Executor):
 
 
 def local_pool(workers: int) -> ProcessPoolExecutor:
-    """``workers`` fresh local worker processes.
+    """``workers`` fresh local worker processes, which end when this process does, however it ends.
 
     They are started by a fork server, not forked from this process, which may run threads
-    (a progress bar, a broken pool's manager) when a pool is rebuilt.
+    (a progress bar, a broken pool's manager) when a pool is rebuilt. Each watches this
+    process (``exit_with``), so that a ``kill -9`` of the map leaves no worker behind.
     """
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("forkserver"))
+    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("forkserver"),
+                               initializer=exit_with, initargs=(os.getpid(),))
+
+
+def exit_with(pid: int) -> None:
+    """In a worker process: exit as soon as process ``pid`` (the map's) is gone, checked every ``WATCH_PERIOD``."""
+    def watch() -> None:
+        while True:
+            time.sleep(WATCH_PERIOD)
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            except PermissionError:  # the pid now belongs to another user's process: ours is gone
+                break
+        os._exit(1)  # nobody is left to receive this worker's trials
+
+    threading.Thread(target=watch, name="exit-with-the-map", daemon=True).start()
 
 
 class _Pending(NamedTuple):
