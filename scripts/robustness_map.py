@@ -77,9 +77,9 @@ def directions(text: str) -> tuple[float, ...]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="robustness_map.py", description=__doc__.splitlines()[0])
-    parser.add_argument("--phases", type=_typed(phases), default=phase_grid(10), metavar="N|P1,P2,...",
+    parser.add_argument("--phases", type=_typed(phases), default="10", metavar="N|P1,P2,...",
                         help="push starts (p2/T* in the 3rd step): a count, evenly spaced in [0, 1), or a list")
-    parser.add_argument("--directions", type=_typed(directions), default=(0.0, 180.0), metavar="D1,D2,...",
+    parser.add_argument("--directions", type=_typed(directions), default="forward,backward", metavar="D1,D2,...",
                         help="push directions: forward, backward or angles from forward [deg] in the x-z plane "
                              "(90 = up)")
     parser.add_argument("--strategies", type=cli.strategy_list, default=list(cli.STRATEGIES),
