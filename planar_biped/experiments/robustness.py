@@ -45,6 +45,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import signal
 import threading
 import time
 import traceback
@@ -417,7 +418,7 @@ def exit_with(pid: int) -> None:
                 break
             except PermissionError:  # the pid now belongs to another user's process: ours is gone
                 break
-        os._exit(1)  # nobody is left to receive this worker's trials
+        os.kill(os.getpid(), signal.SIGKILL)  # nobody is left to receive this worker's trials
 
     threading.Thread(target=watch, name="exit-with-the-map", daemon=True).start()
 
