@@ -325,8 +325,11 @@ RAISED_PAST_FAILURE = [(5, 90, True), (5, 125, True), (9, 159, False)]
 def test_runs_that_go_on_past_their_first_failure_end_cleanly(seed, index, stop_on_fall):
     """Relaxed QPs drive p1 out of the family's domain; a robot on the ground diverges: no exception, a finite log.
 
-    The first two once raised (the family evaluated outside its domain), the third once
-    raised from the impact law (its pre-impact state no longer finite).
+    The first two once raised (the family evaluated outside its domain). The third, run on
+    for a second after its scuff, once raised from the impact law (its pre-impact state no
+    longer finite); whether it diverges at all depends on the last bits of hundreds of
+    degenerate least-violating QPs, which differ between processes, so only what must
+    hold either way is checked (the conversion itself is the next test's).
     """
     from planar_biped.experiments import protocol_push, run_closed_loop
 
@@ -339,8 +342,31 @@ def test_runs_that_go_on_past_their_first_failure_end_cleanly(seed, index, stop_
     assert np.all((lo <= log.controller["p"][:, 0]) & (log.controller["p"][:, 0] <= hi))
     assert all(np.all(np.isfinite(a)) for a in (log.q1, log.dq1, log.u, log.wrench, *log.controller.values()))
     assert np.any(log.controller["qp_status"] == 2)  # it did go on past a relaxed QP
-    if not stop_on_fall:
-        assert any(e.kind == "diverged" and "non-finite" in e.info["why"] for e in log.events)
+
+
+def test_a_plant_that_reports_a_non_finite_state_ends_the_run_in_a_verdict():
+    """The rigid plant's impact law checks its input: a StateError from a plant step is a diverged run."""
+    from planar_biped.errors import StateError
+
+    biped, family = load_setup()
+
+    class Reporting(RigidPlant):
+        def step(self, u, t_end):
+            if t_end >= 1.3:
+                raise StateError("dq1 has a non-finite entry: [nan nan nan nan nan]")
+            return super().step(u, t_end)
+
+    res = push_run(300.0, "both", biped=biped, family=family, plant=Reporting(biped, DEFAULT.sim))
+    assert not res.recovered and res.reason.startswith("diverged at t=1.29") and "non-finite" in res.reason
+    assert nan_fields(res) == ()
+
+    class WrongTorques(AdaptiveController):  # a controller's bug is not hidden as a diverged plant
+        def torque(self, t, state):
+            return np.zeros(3)
+
+    with pytest.raises(StateError, match="invalid torques"):
+        push_run(300.0, "both", biped=biped, family=family,
+                 controller_factory=lambda b, f, s, c: WrongTorques(b, f, s, c.control, c.sim.dt))
 
 
 def test_nan_fields_finds_a_nan_anywhere_in_a_log():
