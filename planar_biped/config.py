@@ -438,6 +438,26 @@ class PhysicalVerdict(Section):
 
 
 @dataclass(frozen=True)
+class RandomPushes(Section):
+    """The random-push test (``docs/protocols.md``): pushes far outside the protocol's.
+
+    It shows that every run ends in a verdict. Each push is drawn uniformly: force in
+    [0, ``max_force``], start anywhere in the protocol's step (phase in [0, 1)), direction
+    at any angle in the x-z plane, duration in [``min_duration``, ``max_duration``],
+    strategy among those asked for.
+
+    Attributes:
+        max_force: Largest push drawn [N].
+        min_duration: Shortest push drawn [s].
+        max_duration: Longest push drawn [s].
+    """
+
+    max_force: float = setting(3000.0, "N", gt=0.0)
+    min_duration: float = setting(0.005, "s", gt=0.0)
+    max_duration: float = setting(0.2, "s", gt=0.0)
+
+
+@dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them.
 
@@ -460,6 +480,7 @@ class Config:
     push: PushProtocol = field(default_factory=PushProtocol)
     mujoco: MuJoCoConfig = field(default_factory=MuJoCoConfig)
     physical: PhysicalVerdict = field(default_factory=PhysicalVerdict)
+    random: RandomPushes = field(default_factory=RandomPushes)
 
     def __post_init__(self) -> None:
         hints = type_hints(type(self))

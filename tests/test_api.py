@@ -54,6 +54,10 @@ def _modules():
     return sorted(PACKAGE.rglob("*.py"))
 
 
+#: A NamedTuple's public methods, underscored so as not to clash with its fields.
+NAMEDTUPLE_API = ("_asdict", "_fields", "_replace", "_make")
+
+
 def test_no_module_uses_another_modules_private_names():
     """``from .x import _name`` and ``obj._name`` on anything but self/cls are forbidden."""
     offences = []
@@ -63,6 +67,7 @@ def test_no_module_uses_another_modules_private_names():
             if isinstance(node, ast.ImportFrom) and node.module != "__future__":
                 offences += [f"{path.name}: imports {a.name}" for a in node.names if a.name.startswith("_")]
             if (isinstance(node, ast.Attribute) and node.attr.startswith("_") and not node.attr.startswith("__")
+                    and node.attr not in NAMEDTUPLE_API
                     and not (isinstance(node.value, ast.Name) and node.value.id in ("self", "cls"))):
                 offences.append(f"{path.name}:{node.lineno}: .{node.attr}")
     assert not offences, offences

@@ -95,6 +95,8 @@ class PushMonitor:
         if info.qp_status == QPStatus.RELAXED:
             self.reason = (f"QP (17) infeasible at t={t:.3f} s: the least-violating p_ddot breaks (11) "
                            f"by {max(worst, 0.0):.3g}")
+        elif not np.isfinite(worst):  # NaN compares False with everything: judge it explicitly
+            self.reason = f"commanded u/wrench not finite at t={t:.3f} s"
         elif worst > COMPLIANCE_TOL:
             self.reason = f"commanded u/wrench violate (11) by {worst:.3g} at t={t:.3f} s"
         return self.done or self.reason is not None

@@ -5,11 +5,18 @@ hold them for the period (or until a touchdown), tells the controller about touc
 and logs every tick. The tick grid stays k * dt: after a touchdown inside a period the
 controller is asked again at the impact instant for the rest of that period.
 
+A run whose controller returns a non-finite torque, or whose plant returns (or, with a
+``StateError``, reports) a non-finite state or wrench, ends there with an
+``'invalid_torque'`` or ``'diverged'`` event
+(``types.ABORT_KINDS``) instead of an exception, and the log holds only finite ticks: a
+sweep's trial then ends in a verdict with a reason like any other failure.
+
 ``Simulator`` is the shorthand for the built-in plant: ``Simulator(biped, controller).run(state, 1.0)``.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
@@ -17,7 +24,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from ..config import DEFAULT, SimConfig
-from ..errors import ParameterError
+from ..errors import ParameterError, StateError
 from ..model.biped import Biped
 from ..model.coordinates import NQ1, check_vector
 from ..model.state import State
@@ -188,7 +195,23 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         if pause is not None and t_next > pause:
             break
         u = torque(t, current)
-        step = plant.step(u, t_next)
+        if not np.all(np.isfinite(u)):
+            log.events.append(Event(t, "invalid_torque", {"why": f"the controller returned torques {u!r}"}))
+            at.fallen = True
+            break
+        try:
+            step = plant.step(u, t_next)
+        except StateError as exc:  # the plant's own check found its state non-finite (e.g. before an impact)
+            if np.shape(u) != (NQ1,):  # torques of the wrong size: the controller's bug, not a diverged plant
+                raise
+            log.events.append(Event(t, "diverged", {"why": str(exc)}))
+            at.fallen = True
+            break
+        if not _finite(step):
+            log.events.append(Event(t, "diverged", {"why": f"the plant's state or wrench became non-finite "
+                                                           f"holding u = {u!r} until t = {t_next:.4f} s"}))
+            at.fallen = True
+            break
         log.add(t, current, u, step, None if info is None else info())
         if on_step is not None:
             on_step(t, u, step)
@@ -210,6 +233,16 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         if (at.fallen and stop_on_fall) or (stop is not None and stop(step.t, at.touchdowns)):
             break
     at.t, at.k, at.state = t, k, current
+
+
+def _finite(step: PlantStep) -> bool:
+    """Are the state and wrench a plant step reports finite?
+
+    One sum of squares: NaN and inf propagate into it, and squares never meet as inf - inf,
+    so a diverged step raises no floating-point warning on the way (and this is cheap per tick).
+    """
+    s, w = step.state, step.wrench
+    return math.isfinite(s.x_sole + float(s.q1 @ s.q1) + float(s.dq1 @ s.dq1) + float(w @ w))
 
 
 def _touchdown_event(td: Touchdown) -> Event:
