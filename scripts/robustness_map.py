@@ -23,17 +23,10 @@ from planar_biped import cli  # first: limits BLAS threads before numpy loads
 from planar_biped.config import DEFAULT  # noqa: E402
 from planar_biped.errors import ParameterError  # noqa: E402
 from planar_biped.experiments import PAPER_MAX_PUSH  # noqa: E402
-from planar_biped.experiments.robustness import (  # noqa: E402
-    MapProgress,
-    MapSettings,
-    check_scheduler_address,
-    cluster_executor,
-    normalise_angle,
-    phase_grid,
-    random_pushes,
-    random_specs,
-    robustness_map,
-)
+from planar_biped.experiments.executors import check_scheduler_address, cluster_executor  # noqa: E402
+from planar_biped.experiments.push import normalise_angle  # noqa: E402
+from planar_biped.experiments.random_pushes import random_pushes, random_specs  # noqa: E402
+from planar_biped.experiments.robustness import MapProgress, MapSettings, phase_grid, robustness_map  # noqa: E402
 
 
 def _typed(parse: Callable[[str], Any]) -> Callable[[str], Any]:

@@ -30,18 +30,9 @@ from planar_biped.config import DEFAULT
 from planar_biped.control import AdaptiveController
 from planar_biped.errors import ParameterError
 from planar_biped.experiments import PAPER_MAX_PUSH, load_setup, push_run, push_sweep
-from planar_biped.experiments.robustness import (
-    MapSettings,
-    TrialRunner,
-    check_scheduler_address,
-    nan_fields,
-    phase_grid,
-    random_specs,
-    random_trial,
-    reason_kind,
-    robustness_map,
-    write_atomic,
-)
+from planar_biped.experiments.executors import TrialRunner, check_scheduler_address, write_atomic
+from planar_biped.experiments.random_pushes import nan_fields, random_specs, random_trial, reason_kind
+from planar_biped.experiments.robustness import MapSettings, phase_grid, robustness_map
 from planar_biped.experiments.sweep import Trial, max_push_search, run_trial
 from planar_biped.model.state import State
 from planar_biped.sim.rigid import RigidPlant
@@ -165,7 +156,7 @@ def test_a_seed_must_be_a_force_and_a_search_must_find_a_failure():
 @pytest.mark.slow
 def test_the_paper_cell_is_push_sweeps_number_and_seeding_from_a_neighbour_finds_it_again():
     """The forward mid-step cells are push_sweep's maxima (the README's table); seeded from the 0.4 cells, too."""
-    from planar_biped.experiments.robustness import local_pool
+    from planar_biped.experiments.executors import local_pool
 
     settings = MapSettings(phases=(0.4, 0.5), directions=("forward",))
     result = robustness_map(settings, workers=2)
@@ -601,7 +592,7 @@ def dask_cluster(tmp_path_factory):
 
 def test_a_cluster_whose_workers_run_several_threads_is_refused(tmp_path):
     """Trials in one process share the robot's models: a two-thread worker would mix them up."""
-    from planar_biped.experiments.robustness import cluster_executor
+    from planar_biped.experiments.executors import cluster_executor
 
     with _cluster(tmp_path, [2]) as (address, _):
         with pytest.raises(ParameterError, match="runs 2 threads.*--nthreads 1"):

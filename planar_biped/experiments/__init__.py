@@ -27,18 +27,11 @@ from .closed_loop import (
     run_closed_loop,
 )
 from .engines import PUSH_SWEEPS, WalkSummary, engine_walk, walk_summary
+from .executors import cluster_executor
 from .hole import HoleResult, hole_run
 from .push import DIRECTIONS, PushResult, check_push_args, protocol_push, push_run, pushes_run
-from .robustness import (
-    CellResult,
-    MapSettings,
-    RandomReport,
-    RobustnessMap,
-    cluster_executor,
-    random_pushes,
-    random_specs,
-    robustness_map,
-)
+from .random_pushes import RandomReport, random_pushes, random_specs
+from .robustness import CellResult, MapSettings, RobustnessMap, robustness_map
 from .setup import load_setup
 from .sweep import PAPER_MAX_PUSH, MaxPush, Trial, TrialSpec, max_push_search, push_sweep, run_trial
 from .verdict import VERDICTS, PhysicalMonitor, PushMonitor, check_verdict, is_nominal

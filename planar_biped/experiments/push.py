@@ -102,6 +102,21 @@ def direction_angle(direction: str | float) -> float:
     return float(direction)
 
 
+def normalise_angle(direction: str | float) -> float:
+    """A direction ('forward', 'backward' or an angle from forward [deg]) as an angle in (-180, 180] [deg].
+
+    Raises:
+        ParameterError: an unknown name or a non-finite angle.
+    """
+    angle = direction_angle(direction)
+    angle = float(np.fmod(angle, 360.0))
+    if angle > 180.0:
+        angle -= 360.0
+    elif angle <= -180.0:
+        angle += 360.0
+    return angle + 0.0  # -0.0 -> 0.0
+
+
 def check_push_args(force: float, direction: str | float, phase: float, duration: float, strategy: str,
                     verdict: str = "commanded") -> None:
     """Raise ``ParameterError`` on a non-physical push, an unknown strategy or an unknown verdict."""

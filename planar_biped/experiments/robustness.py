@@ -1,4 +1,4 @@
-"""The robustness map: the maximum recoverable push over phase x direction x strategy, and random pushes.
+"""The robustness map: the maximum recoverable push over phase x direction x strategy.
 
 The paper reports one maximum push per strategy (a forward push at mid-step, section 5.1).
 ``robustness_map`` runs that search (``sweep.max_push_search``, the same 25 N grid and 1 N
@@ -25,7 +25,7 @@ What keeps it safe (``docs/protocols.md``, "The robustness map"):
 
 * trials are picklable ``TrialSpec`` objects run through a ``concurrent.futures.Executor``:
   this process (one worker), a local process pool, or a Dask cluster
-  (``cluster_executor``); the cells do not depend on which;
+  (``executors.cluster_executor``); the cells do not depend on which;
 * every finished cell is written at once to the map file, atomically (a temporary file,
   then ``os.replace``), so an interrupted or killed run leaves a valid file, and
   ``resume=True`` continues it, re-running only the unfinished cells;
@@ -35,55 +35,36 @@ What keeps it safe (``docs/protocols.md``, "The robustness map"):
 * a trial that raises is reported with its parameters and the error
   (``RobustnessMap.errors``); its cell is left out and the rest of the map goes on.
 
-``random_pushes`` draws pushes far outside the protocol's (``config.RandomPushes``) and
-checks that every run ends in a verdict, with no exception and no NaN in its log.
+The executors and the trial runner are in ``executors``; random pushes, far outside the
+protocol's, in ``random_pushes``.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
-import multiprocessing
-import os
-import signal
-import threading
 import time
-import traceback
-import uuid
-from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
-from contextlib import contextmanager, suppress
+from collections.abc import Callable
+from concurrent.futures import Executor
 from dataclasses import asdict, dataclass, field
 from functools import cached_property
 from pathlib import Path
 from typing import Any, NamedTuple
-from urllib.parse import urlsplit
-
-import numpy as np
 
 from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
 from ..model.spec import load_spec
-from .closed_loop import PLANTS, make_plant
-from .push import DIRECTIONS, PushResult, check_push_args, direction_angle, push_run
-from .setup import load_setup
-from .sweep import PAPER_MAX_PUSH, Search, Trial, TrialSpec, max_push_search, run_trial, walk_to_push
+from .closed_loop import PLANTS
+from .executors import TrialError, TrialRunner, family_file, file_sha256, write_atomic
+from .push import DIRECTIONS, check_push_args, normalise_angle
+from .sweep import PAPER_MAX_PUSH, Search, Trial, TrialSpec, max_push_search, run_trial
 from .verdict import check_verdict
 
 #: Phases of the default map: 10, evenly spaced in [0, 1) [-].
 MAP_PHASES = tuple(k / 10 for k in range(10))
 #: Directions of the default map: forward and backward [deg].
 MAP_DIRECTIONS = (0.0, 180.0)
-#: A trial whose worker process died this many times is reported as an error instead of being
-#: run again (Dask's default ``distributed.scheduler.allowed-failures`` is the same).
-MAX_WORKER_DEATHS = 3
-#: How often a local worker checks that the map's process is still there [s].
-WATCH_PERIOD = 1.0
-#: How long to wait for a Dask scheduler to answer [s].
-CONNECT_TIMEOUT = 30.0
 #: The map file's format name and version.
 MAP_FORMAT = "planar_biped robustness map"
 MAP_VERSION = 1
@@ -101,34 +82,6 @@ def phase_grid(n: int) -> tuple[float, ...]:
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ParameterError(f"the number of phases must be a positive integer, got {n!r}")
     return tuple(k / n for k in range(n))
-
-
-def normalise_angle(direction: str | float) -> float:
-    """A direction ('forward', 'backward' or an angle from forward [deg]) as an angle in (-180, 180] [deg].
-
-    Raises:
-        ParameterError: an unknown name or a non-finite angle.
-    """
-    angle = direction_angle(direction)
-    angle = float(np.fmod(angle, 360.0))
-    if angle > 180.0:
-        angle -= 360.0
-    elif angle <= -180.0:
-        angle += 360.0
-    return angle + 0.0  # -0.0 -> 0.0
-
-
-def family_file(robot: str, family_path: str | Path | None) -> str:
-    """The family file of a map's trials: ``family_path``, or the robot's own (``RobotSpec.family_path``)."""
-    return str(family_path) if family_path else str(load_spec(robot).family_path)
-
-
-def file_sha256(path: str | Path) -> str | None:
-    """SHA-256 of a file's bytes, or None if it cannot be read."""
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return None
 
 
 @dataclass(frozen=True)
@@ -307,43 +260,6 @@ def _trial(data: dict[str, Any]) -> Trial:
 
 
 @dataclass
-class TrialError:
-    """A trial (or a cell's search) that raised instead of giving a verdict.
-
-    Attributes:
-        phase: push start, as a fraction of T* into the step [-].
-        direction_deg: push direction from forward [deg].
-        strategy: the strategy.
-        force_N: the push force [N] (None: the search itself raised).
-        duration_s: push duration [s].
-        error: the exception's type and message.
-        traceback: where it was raised (the worker's traceback when it has one).
-    """
-
-    phase: float
-    direction_deg: float
-    strategy: str
-    force_N: float | None
-    duration_s: float
-    error: str
-    traceback: str = field(repr=False)
-
-    @classmethod
-    def of(cls, spec: TrialSpec, exc: BaseException, force: float | None = None) -> TrialError:
-        """The error ``exc`` of the trial ``spec`` (``force`` None: of its search)."""
-        return cls(spec.phase, normalise_angle(spec.direction), spec.strategy, force, spec.duration,
-                   f"{type(exc).__name__}: {exc}", "".join(traceback.format_exception(exc)))
-
-    def to_json(self) -> dict[str, Any]:
-        """The error as JSON values."""
-        return asdict(self)
-
-
-class WorkerDied(RuntimeError):
-    """A trial's worker process died ``MAX_WORKER_DEATHS`` times while it ran."""
-
-
-@dataclass
 class RobustnessMap:
     """A robustness map, finished or not.
 
@@ -394,160 +310,9 @@ class RobustnessMap:
 
 
 # -- executors ------------------------------------------------------------------------------
-class SerialExecutor(Executor):
-    """Runs each call at once, in this process: the executor of a one-worker map."""
-
-    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
-        """Call ``fn(*args, **kwargs)`` now; the returned future holds its result or its exception."""
-        future: Future = Future()
-        try:
-            result = fn(*args, **kwargs)
-        except Exception as exc:  # reported through the future, as any executor does
-            future.set_exception(exc)
-        else:
-            future.set_result(result)
-        return future
-
-
-def local_pool(workers: int) -> ProcessPoolExecutor:
-    """``workers`` fresh local worker processes, which end when this process does, however it ends.
-
-    They are started by a fork server, not forked from this process, which may run threads
-    (a progress bar, a broken pool's manager) when a pool is rebuilt. Each watches this
-    process (``exit_with``), so that a ``kill -9`` of the map leaves no worker behind.
-    """
-    return ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("forkserver"),
-                               initializer=exit_with, initargs=(os.getpid(),))
-
-
-def exit_with(pid: int) -> None:
-    """In a worker process: exit as soon as process ``pid`` (the map's) is gone, checked every ``WATCH_PERIOD``."""
-    def watch() -> None:
-        while True:
-            time.sleep(WATCH_PERIOD)
-            try:
-                os.kill(pid, 0)
-            except ProcessLookupError:
-                break
-            except PermissionError:  # the pid now belongs to another user's process: ours is gone
-                break
-        os.kill(os.getpid(), signal.SIGKILL)  # nobody is left to receive this worker's trials
-
-    threading.Thread(target=watch, name="exit-with-the-map", daemon=True).start()
-
-
-class _Pending(NamedTuple):
-    tag: Any
-    spec: TrialSpec
-    deaths: int
-
-
-class TrialRunner:
-    """Submits trials to an executor and hands back their outcomes, re-running those a dead worker lost.
-
-    With ``executor`` None it owns its executor: this process for one worker, else a local
-    pool (``local_pool``) that it rebuilds when a worker process dies, running the trials
-    that were in flight again (each at most ``MAX_WORKER_DEATHS`` times). A given executor
-    (a Dask client's, say) is used as it is.
-
-    Args:
-        trial: the function that runs one ``TrialSpec`` (picklable by reference).
-        workers: local worker processes when ``executor`` is None.
-        executor: any ``concurrent.futures.Executor``.
-    """
-
-    def __init__(self, trial: Callable[[TrialSpec], Any], workers: int = 1, executor: Executor | None = None):
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ParameterError(f"workers must be a positive integer, got {workers!r}")
-        self.trial, self.workers, self.owned = trial, workers, executor is None
-        self.executor: Executor = executor if executor is not None else self._new()
-        self.pending: dict[Future, _Pending] = {}
-        self.restarts = 0
-
-    def _new(self) -> Executor:
-        return SerialExecutor() if self.workers == 1 else local_pool(self.workers)
-
-    def submit(self, tag: Any, spec: TrialSpec, deaths: int = 0) -> None:
-        """Run ``spec``; its outcome comes back from ``collect`` with ``tag``."""
-        try:
-            future = self.executor.submit(self.trial, spec)
-        except BrokenExecutor:
-            if not self.owned:
-                raise
-            self._rebuild()
-            future = self.executor.submit(self.trial, spec)
-        self.pending[future] = _Pending(tag, spec, deaths)
-
-    def collect(self) -> list[tuple[Any, TrialSpec, Any]]:
-        """Wait for at least one trial; (tag, spec, its result or the exception it raised) of each finished."""
-        if not self.pending:
-            return []
-        done, _ = wait(list(self.pending), return_when=FIRST_COMPLETED)
-        out, lost = [], []
-        for future in done:
-            job = self.pending.pop(future)
-            exc = future.exception()
-            if isinstance(exc, KeyboardInterrupt):  # a worker was interrupted with us: stop
-                raise exc
-            if isinstance(exc, BrokenExecutor) and self.owned:
-                lost.append(job)
-            else:
-                out.append((job.tag, job.spec, future.result() if exc is None else exc))
-        if lost:
-            # The whole pool is gone: whatever it had not finished is lost with it.
-            for future, job in list(self.pending.items()):
-                if future.done() and future.exception() is None:
-                    out.append((job.tag, job.spec, future.result()))
-                else:
-                    lost.append(job)
-            self.pending.clear()
-            self._rebuild()
-            for job in lost:
-                if job.deaths + 1 >= MAX_WORKER_DEATHS:
-                    out.append((job.tag, job.spec, WorkerDied(
-                        f"a worker process died {job.deaths + 1} times while running this trial")))
-                else:
-                    self.submit(job.tag, job.spec, job.deaths + 1)
-        return out
-
-    def _rebuild(self) -> None:
-        self.executor.shutdown(wait=False, cancel_futures=True)
-        self.executor = self._new()
-        self.restarts += 1
-
-    def cancel(self) -> None:
-        """Cancel every trial not started yet (those running finish, their outcomes dropped)."""
-        for future in self.pending:
-            future.cancel()
-        self.pending.clear()
-
-    def close(self) -> None:
-        """Cancel what is queued and, if the executor is ours, shut it down."""
-        self.cancel()
-        if self.owned:
-            self.executor.shutdown(wait=True, cancel_futures=True)
 
 
 # -- the map file ---------------------------------------------------------------------------
-def write_atomic(path: str | Path, text: str) -> None:
-    """Replace ``path``'s content by ``text`` in one step: a reader (or a crash) sees the old file or the new one.
-
-    The text goes to a temporary file in the same directory, is flushed to disk, then
-    renamed over ``path`` (``os.replace``, atomic on POSIX and Windows).
-    """
-    path = Path(path)
-    # An ordinary exclusive create (not mkstemp's 0600), so the file gets the umask's permissions.
-    tmp = path.resolve().parent / f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:12]}.tmp"
-    try:
-        with open(tmp, "x", encoding="utf-8") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with suppress(OSError):
-            os.unlink(tmp)
-        raise
 
 
 def save_map(result: RobustnessMap, path: str | Path) -> None:
@@ -708,261 +473,6 @@ def robustness_map(settings: MapSettings | None = None, workers: int = 1, execut
 
 
 # -- random pushes --------------------------------------------------------------------------
-def reason_kind(reason: str) -> str:
-    """The kind of a verdict's reason, without its numbers: 'recovered', 'QP (17) infeasible', 'fall'...
-
-    Reasons read "<kind> at t=...", "<kind> by ...", "<kind> after ..." or "<kind>: ...".
-    """
-    cuts = [i for i in (reason.find(sep) for sep in (" at t=", " by ", " after ", ":")) if i > 0]
-    return reason[:min(cuts)] if cuts else reason
-
-
-def random_specs(n: int, seed: int, strategies: Sequence[str] = STRATEGIES, engine: str = "rigid",
-                 config: Config = DEFAULT, robot: str = "biped7", family_path: str | Path | None = None,
-                 verdict: str = "commanded") -> list[TrialSpec]:
-    """``n`` pushes drawn as ``config.random`` says, the same for the same ``seed``.
-
-    Push i is the same for every ``n`` > i (each push draws its five numbers in turn).
-
-    Raises:
-        ParameterError: a negative ``n``, no strategy or an unknown one.
-    """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
-        raise ParameterError(f"the number of random pushes must be a non-negative integer, got {n!r}")
-    strategies = [check_strategy(s) for s in strategies]
-    if not strategies:
-        raise ParameterError("random pushes need at least one strategy")
-    check_verdict(verdict)
-    family = family_file(robot, family_path)
-    proto = config.random
-    rng = np.random.default_rng(seed)
-    specs = []
-    for _ in range(n):
-        force = float(rng.uniform(0.0, proto.max_force))
-        phase = float(rng.uniform(0.0, 1.0))
-        angle = float(rng.uniform(-180.0, 180.0))
-        duration = float(rng.uniform(proto.min_duration, proto.max_duration))
-        strategy = strategies[int(rng.integers(len(strategies)))]
-        specs.append(TrialSpec(force, strategy, angle, phase, duration, config, robot, family, engine, verdict))
-    return specs
-
-
-class RandomOutcome(NamedTuple):
-    """How one random push ended.
-
-    Attributes:
-        recovered: the verdict.
-        reason: why not, or 'recovered'.
-        nan_fields: the log's entries that hold a NaN or an infinity (empty: none).
-    """
-
-    recovered: bool
-    reason: str
-    nan_fields: tuple[str, ...]
-
-
-def nan_fields(result: PushResult) -> tuple[str, ...]:
-    """The entries of a push run's log and summary that are not finite.
-
-    Every per-tick array, the controller's logged values, every number in the events, and
-    the result's own numbers. The CoP is checked where it is defined, f_n > 0 (it is NaN
-    by definition where the foot carries no load).
-    """
-    log = result.log
-    if log is None:
-        raise ParameterError("nan_fields needs a push run that kept its log (keep_log=True)")
-    arrays: dict[str, Any] = {"t": log.t, "x_sole": log.x_sole, "q1": log.q1, "dq1": log.dq1, "u": log.u,
-                              "wrench": log.wrench, "push": log.push, "cop": log.cop[log.wrench[:, 1] > 0],
-                              "final": np.concatenate([[log.final.x_sole], log.final.q1, log.final.dq1])}
-    arrays.update({f"controller.{k}": v for k, v in log.controller.items()})
-    for e in log.events:
-        arrays.update({f"events.{e.kind}.{k}": v for k, v in e.info.items()} | {f"events.{e.kind}.t": e.t})
-    arrays.update({name: getattr(result, name) for name in ("p1_final", "pace_final", "commanded_violation",
-                                                            "physical_violation")})
-    bad = []
-    for name, value in arrays.items():
-        a = np.asarray(value)
-        if a.dtype.kind in "fc" and not np.all(np.isfinite(a)):
-            bad.append(name)
-    return tuple(sorted(set(bad)))
-
-
-def random_trial(spec: TrialSpec) -> RandomOutcome:
-    """Run one random push with its log kept, in this process (or a worker), and check the log for NaN.
-
-    Every push of the protocol's step starts after the step's start, so each trial resumes
-    from the nominal walk saved there (``walk_to_push`` at phase 0, once per process and
-    strategy); the result is the one a run from rest gives.
-    """
-    biped, family = load_setup(spec.robot, spec.family_path or None, spec.config)
-    start = walk_to_push(spec.robot, spec.family_path, spec.config, spec.engine, spec.strategy, 0.0)
-    res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config, biped, family,
-                   keep_log=True, plant=make_plant(spec.engine, biped, spec.config), start=start,
-                   verdict=spec.verdict)
-    return RandomOutcome(res.recovered, res.reason, nan_fields(res))
-
-
-@dataclass
-class RandomReport:
-    """How random pushes ended.
-
-    Attributes:
-        seed: the generator's seed.
-        verdict: how they were judged (``verdict.VERDICTS``).
-        specs: every push.
-        outcomes: how each ended (None: it raised, see ``errors``).
-        errors: the pushes whose trial raised.
-        worker_restarts: how many times a dead local worker pool was rebuilt.
-        wall_seconds: wall time [s].
-    """
-
-    seed: int
-    verdict: str
-    specs: list[TrialSpec]
-    outcomes: list[RandomOutcome | None]
-    errors: list[TrialError]
-    worker_restarts: int = 0
-    wall_seconds: float = 0.0
-
-    @property
-    def nan_trials(self) -> list[int]:
-        """Indices of the pushes whose log holds a NaN or an infinity."""
-        return [i for i, o in enumerate(self.outcomes) if o is not None and o.nan_fields]
-
-    def verdicts(self) -> dict[str, dict[str, int]]:
-        """{verdict: {reason kind: number of pushes}} (``reason_kind``; 'recovered' among them)."""
-        kinds = Counter(reason_kind(o.reason) for o in self.outcomes if o is not None)
-        return {self.verdict: dict(sorted(kinds.items(), key=lambda kv: (-kv[1], kv[0])))}
-
-    def to_json(self) -> dict[str, Any]:
-        """The report, with ``trials``, ``exceptions``, ``nan_trials`` and ``verdicts`` (counts)."""
-        by_strategy: dict[str, Counter] = {}
-        for spec, o in zip(self.specs, self.outcomes, strict=True):
-            if o is not None:
-                by_strategy.setdefault(spec.strategy, Counter())[reason_kind(o.reason)] += 1
-        return {"trials": len(self.specs), "seed": self.seed, "exceptions": len(self.errors),
-                "nan_trials": len(self.nan_trials), "verdicts": self.verdicts(),
-                "by_strategy": {s: dict(c) for s, c in sorted(by_strategy.items())},
-                "errors": [e.to_json() for e in self.errors],
-                "nan": [{"force_N": self.specs[i].force, "strategy": self.specs[i].strategy,
-                         "direction_deg": self.specs[i].direction, "phase": self.specs[i].phase,
-                         "duration_s": self.specs[i].duration, "fields": list(o.nan_fields)}
-                        for i in self.nan_trials if (o := self.outcomes[i]) is not None],
-                "worker_restarts": self.worker_restarts, "wall_seconds": self.wall_seconds}
-
-
-def random_pushes(specs: Sequence[TrialSpec], seed: int, verdict: str = "commanded", workers: int = 1,
-                  executor: Executor | None = None, progress: Callable[[int], None] | None = None,
-                  trial: Callable[[TrialSpec], RandomOutcome] = random_trial) -> RandomReport:
-    """Run random pushes (``random_specs``) and report how each ended.
-
-    Args:
-        specs: the pushes.
-        seed: the seed they were drawn with (recorded in the report).
-        verdict: how they are judged (``verdict.VERDICTS``).
-        workers: local worker processes when ``executor`` is None (1: run here).
-        executor: runs the trials instead (e.g. ``cluster_executor``'s).
-        progress: called with the number of pushes finished.
-        trial: runs one push (picklable by reference; default ``random_trial``).
-
-    Raises:
-        ParameterError: an unknown verdict.
-    """
-    check_verdict(verdict)
-    if any(spec.verdict != verdict for spec in specs):
-        raise ParameterError(f"the random pushes were drawn for another verdict than {verdict!r} (random_specs)")
-    started = time.perf_counter()
-    report = RandomReport(seed, verdict, list(specs), [None] * len(specs), [])
-    runner = TrialRunner(trial, workers, executor)
-    try:
-        for i, spec in enumerate(report.specs):
-            runner.submit(i, spec)
-        finished = 0
-        while runner.pending:
-            for i, spec, outcome in runner.collect():
-                finished += 1
-                if isinstance(outcome, BaseException):
-                    report.errors.append(TrialError.of(spec, outcome, spec.force))
-                else:
-                    report.outcomes[i] = outcome
-            if progress is not None:
-                progress(finished)
-    finally:
-        runner.close()
-    report.worker_restarts = runner.restarts
-    report.wall_seconds = time.perf_counter() - started
-    return report
 
 
 # -- a Dask cluster -------------------------------------------------------------------------
-def check_scheduler_address(address: str) -> str:
-    """``address`` if it reads tcp://HOST:PORT.
-
-    Raises:
-        ParameterError: another form.
-    """
-    parts = urlsplit(address)
-    try:
-        port = parts.port
-    except ValueError:
-        port = None
-    if parts.scheme != "tcp" or not parts.hostname or port is None or parts.path not in ("", "/"):
-        raise ParameterError(f"a scheduler address reads tcp://HOST:PORT, got {address!r}")
-    return address
-
-
-def worker_identity(robot: str, family_path: str) -> dict[str, Any]:
-    """What a worker would run the trials with: the package's version and the robot files' SHA-256."""
-    import planar_biped
-
-    spec = load_spec(robot)
-    return {"version": planar_biped.__version__, "urdf_sha256": file_sha256(spec.urdf),
-            "description_sha256": None if spec.source is None else file_sha256(spec.source),
-            "family_sha256": file_sha256(family_file(robot, family_path))}
-
-
-@contextmanager
-def cluster_executor(address: str, robot: str = "biped7",
-                     family_path: str | Path | None = None) -> Iterator[Executor]:
-    """An executor that runs trials on the Dask cluster whose scheduler is at ``address`` (tcp://HOST:PORT).
-
-    Before any trial, every connected worker is checked: one thread per worker process (the
-    robot's models are per process, not per thread), and the same package version and
-    robot files as here, at the same paths (the trials name them by path).
-
-    Raises:
-        ParameterError: a bad address, no worker, or a worker that cannot run the trials.
-        OSError: the scheduler does not answer within ``CONNECT_TIMEOUT``.
-    """
-    from distributed import Client
-
-    check_scheduler_address(address)
-    try:
-        client = Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False)
-    except OSError as exc:
-        raise OSError(f"no Dask scheduler answers at {address} ({exc}): start one (dask scheduler), "
-                      "or check the address") from None
-    try:
-        threads = client.nthreads()
-        if not threads:
-            raise ParameterError(f"no worker is connected to the scheduler at {address}: start some "
-                                 f"(dask worker {address} --nthreads 1)")
-        many = sorted(w for w, n in threads.items() if n != 1)
-        if many:
-            raise ParameterError(f"worker {many[0]} runs {threads[many[0]]} threads: trials share the robot's "
-                                 "models within a process, so start workers with --nthreads 1")
-        family = family_file(robot, family_path)
-        here = worker_identity(robot, family)
-        for worker, identity in sorted(client.run(worker_identity, robot, family).items()):
-            differ = [k for k in here if identity.get(k) != here[k]]
-            if differ:
-                raise ParameterError(f"worker {worker} cannot run these trials: its {', '.join(differ)} differ "
-                                     f"({identity}); install the same planar_biped, with the robot "
-                                     f"{robot} and its family {family} at the same paths, on every worker")
-        executor = client.get_executor()
-        try:
-            yield executor
-        finally:
-            executor.shutdown(wait=False)
-    finally:
-        client.close()
