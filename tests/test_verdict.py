@@ -14,9 +14,11 @@ import pytest
 
 from planar_biped.config import DEFAULT
 from planar_biped.control import QPStatus, TickInfo
-from planar_biped.experiments import COMPLIANCE_TOL, PushMonitor, is_nominal, load_setup, push_run
+from planar_biped.experiments import COMPLIANCE_TOL, PhysicalMonitor, PushMonitor, is_nominal, load_setup, push_run
 from planar_biped.model import STANCE_SIGN
+from planar_biped.model.state import State
 from planar_biped.sim import Touchdown
+from planar_biped.sim.types import Event, PlantStep
 
 PROTO = DEFAULT.push
 P1_STAR = 0.42
@@ -131,6 +133,121 @@ def test_a_relaxed_qp_is_reported_before_the_violation_it_leads_to(biped):
     monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
     assert monitor.stop(StubController(status=QPStatus.RELAXED, commanded=bad), 1.1, 2)
     assert monitor.reason.startswith("QP (17) infeasible") and "breaks (11) by" in monitor.reason
+
+
+# -- the physical verdict: what the simulated robot did ---------------------------------------
+CRITERIA = DEFAULT.physical
+T_STAR = 0.42
+
+
+def upright(pitch: float = 0.0) -> State:
+    """A state whose trunk leans ``pitch`` [rad] forward (the stance ankle carries it)."""
+    return State("left", 0.0, np.array([-pitch, 0.0, 0.0, 0.0, 0.0]), np.zeros(5))
+
+
+def simulated(biped) -> np.ndarray:
+    """A simulated [u; lambda] well inside (11): no torque, the weight on mid-foot."""
+    weight = biped.mass * biped.gravity
+    mid = 0.5 * (biped.foot.heel_x + biped.foot.toe_x)
+    return np.array([0.0, weight, -mid * weight])
+
+
+def plant_step(biped, t: float, pitch: float = 0.0, events: tuple = (), measured: dict | None = None,
+               wrench: np.ndarray | None = None) -> PlantStep:
+    return PlantStep(t, upright(pitch), simulated(biped) if wrench is None else wrench, np.zeros(2),
+                     events=events, plant=measured if measured is not None else {})
+
+
+def physical(biped) -> PhysicalMonitor:
+    return PhysicalMonitor(biped, P1_STAR, T_STAR, PROTO, CRITERIA, PUSH_END)
+
+
+def test_the_physical_verdict_passes_a_quiet_tick_and_ignores_what_is_commanded(biped):
+    monitor = physical(biped)
+    bad = standing_command(biped)
+    bad[1] = -1.0  # the controller commands a pull on the ground and its QP relaxed: not the robot's fault
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101))
+    assert not monitor.stop(StubController(status=QPStatus.RELAXED, commanded=bad), 1.1, 2)
+    assert monitor.reason is None
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_foot_tipped_past_the_threshold_fails_on_either_side(biped, side):
+    for tilt, fails in ((0.99 * CRITERIA.foot_tilt, False), (1.01 * CRITERIA.foot_tilt, True)):
+        monitor = physical(biped)
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": side * tilt, "slip": 0.0}))
+        assert (monitor.reason is not None) is fails
+    assert monitor.reason.startswith("stance foot tipped at t=1.101 s")
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_foot_slipped_past_the_threshold_fails_on_either_side(biped, side):
+    for slip, fails in ((0.99 * CRITERIA.slip, False), (1.01 * CRITERIA.slip, True)):
+        monitor = physical(biped)
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.0, "slip": side * slip}))
+        assert (monitor.reason is not None) is fails
+    assert monitor.reason.startswith("stance foot slipped at t=1.101 s")
+
+
+@pytest.mark.parametrize("side", [-1.0, 1.0])
+def test_a_trunk_pitched_past_the_threshold_is_a_fall_on_either_side(biped, side):
+    for pitch, fails in ((0.99 * CRITERIA.trunk_pitch, False), (1.01 * CRITERIA.trunk_pitch, True)):
+        monitor = physical(biped)
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, pitch=side * pitch))
+        assert (monitor.reason is not None) is fails
+    assert monitor.reason.startswith("fall at t=1.101 s: trunk pitch")
+
+
+def test_a_fall_event_from_the_plant_fails_the_run(biped):
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, events=(Event(1.1004, "fall", {"why": "hip low"}),)))
+    assert monitor.reason == "fall at t=1.100 s: hip low"
+    assert monitor.stop(StubController(), 1.1, 2)
+
+
+def test_a_walk_that_stops_stepping_fails_after_the_step_gap(biped):
+    gap = CRITERIA.step_gap * T_STAR
+    monitor = physical(biped)
+    monitor.on_touchdown(StubController(), touchdown(PUSH_END + 0.3), 1)
+    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.3 + 0.99 * gap))
+    assert monitor.reason is None
+    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.3 + 1.01 * gap))
+    assert monitor.reason is not None and monitor.reason.startswith("no touchdown for")
+
+
+def test_on_a_plant_that_does_not_measure_its_foot_the_simulated_wrench_is_judged(biped):
+    G, g = biped.constraint_rows(0.0)
+    row = int(np.flatnonzero(G[:, 5 + 1] == -1.0)[0])  # unilaterality: -f_n <= -f_min
+    for excess, fails in ((0.5 * COMPLIANCE_TOL, False), (2.0 * COMPLIANCE_TOL, True)):
+        w = simulated(biped)
+        w[1] = DEFAULT.contact.min_normal_force - excess
+        w[2] = -0.5 * (biped.foot.heel_x + biped.foot.toe_x) * w[1]
+        assert G[row] @ np.concatenate([np.zeros(5), w]) - g[row] == pytest.approx(excess)
+        monitor = physical(biped)
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w))
+        assert (monitor.reason is not None) is fails
+    assert monitor.reason.startswith("simulated u/wrench violate (11)")
+    # A plant that measures its foot is judged by the foot instead, whatever its wrench.
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w, measured={"foot_pitch": 0.0, "slip": 0.0}))
+    assert monitor.reason is None
+
+
+def test_the_physical_run_ends_by_the_same_rule_as_the_commanded_one(biped):
+    monitor = physical(biped)
+    ctrl = StubController()
+    monitor.on_touchdown(ctrl, touchdown(PUSH_END), 1)  # at the push's end: does not count
+    for k, t in enumerate((1.3, 1.7), start=2):
+        assert not monitor.stop(ctrl, t, k)
+        monitor.on_touchdown(ctrl, touchdown(t), k)
+    assert monitor.steps_after == 2 and monitor.stop(ctrl, 1.7, 3) and monitor.reason is None
+
+
+def test_the_first_physical_failure_is_the_one_reported(biped):
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 1.0, "slip": 0.0}))
+    monitor.on_step(1.101, np.zeros(5), plant_step(biped, 1.102, measured={"foot_pitch": 0.0, "slip": 1.0}))
+    assert monitor.reason.startswith("stance foot tipped at t=1.101 s")
 
 
 # -- the same rules on real runs ----------------------------------------------------------------
