@@ -1,4 +1,4 @@
-"""Shared fixtures: one Biped per test session, and a seeded random generator per test."""
+"""Shared fixtures: one Biped and one paper push sweep per test session, and a seeded random generator per test."""
 
 from __future__ import annotations
 
@@ -18,3 +18,11 @@ def biped() -> Biped:
 def rng() -> np.random.Generator:
     """A fresh generator with a fixed seed, so every test draws the same numbers every run."""
     return np.random.default_rng(20240611)
+
+
+@pytest.fixture(scope="session")
+def paper_sweep() -> dict:
+    """``push_sweep()``'s result on the defaults (the README's table), computed once for the tests that check it."""
+    from planar_biped.experiments import push_sweep
+
+    return push_sweep(workers=2)

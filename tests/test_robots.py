@@ -500,11 +500,9 @@ def test_massless_feet_keep_the_five_joint_model_exactly(rng):
 
 
 @pytest.mark.slow
-def test_biped7_push_table_is_unchanged():
+def test_biped7_push_table_is_unchanged(paper_sweep):
     """The README's table, to the bisection's last step: 92 / 493 / 559 / 1430 N (~20 s)."""
-    from planar_biped.experiments import push_sweep
-
-    result = push_sweep()
+    result = paper_sweep
     assert {s: r.max_push_N for s, r in result.items()} == {"none": 92.1875, "p1": 492.96875, "p2": 558.59375,
                                                              "both": 1430.46875}
     assert {s: r.first_failure_N for s, r in result.items()} == {"none": 100.0, "p1": 500.0, "p2": 575.0,

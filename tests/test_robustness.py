@@ -29,7 +29,7 @@ from map_faults import FAULTY, raising_trial
 from planar_biped.config import DEFAULT
 from planar_biped.control import AdaptiveController
 from planar_biped.errors import ParameterError
-from planar_biped.experiments import PAPER_MAX_PUSH, load_setup, push_run, push_sweep
+from planar_biped.experiments import PAPER_MAX_PUSH, load_setup, push_run
 from planar_biped.experiments.executors import TrialRunner, check_scheduler_address, write_atomic
 from planar_biped.experiments.random_pushes import nan_fields, random_specs, random_trial, reason_kind
 from planar_biped.experiments.robustness import MapSettings, phase_grid, robustness_map
@@ -154,14 +154,14 @@ def test_a_seed_must_be_a_force_and_a_search_must_find_a_failure():
 
 
 @pytest.mark.slow
-def test_the_paper_cell_is_push_sweeps_number_and_seeding_from_a_neighbour_finds_it_again():
+def test_the_paper_cell_is_push_sweeps_number_and_seeding_from_a_neighbour_finds_it_again(paper_sweep):
     """The forward mid-step cells are push_sweep's maxima (the README's table); seeded from the 0.4 cells, too."""
     from planar_biped.experiments.executors import local_pool
 
     settings = MapSettings(phases=(0.4, 0.5), directions=("forward",))
     result = robustness_map(settings, workers=2)
+    sweep = paper_sweep
     with local_pool(2) as pool:
-        sweep = push_sweep(executor=pool, workers=2)
         for strategy in settings.strategies:
             cell = result.cell(0.5, "forward", strategy)
             assert cell.seed_N is None  # the root of its line: scanned from the bottom
