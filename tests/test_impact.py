@@ -269,3 +269,33 @@ def test_impact_rejects_a_bad_state(biped):
         impact(stance, q1[:4], np.zeros(5))
     with pytest.raises(StateError, match="dq1"):
         impact(stance, q1, np.array([0.0, np.nan, 0.0, 0.0, 0.0]))
+
+
+def test_the_massive_feet_kkt_balances_momentum_coordinate_by_coordinate(rng):
+    """(6) with massive feet, checked on random data against the balance it solves, not its own algebra.
+
+    M (v+ - v-) = J^T Lambda + e_a mu, with the landing foot stopped (J v+ = 0, its x, z and pitch)
+    and the old stance foot's pitch held (the base's pitch rate 0 after the impact).
+    """
+    from planar_biped.model.impact import BASE_PITCH, STANCE_ANKLE, solve_impact_kkt_massive
+
+    n = 9
+    A = rng.standard_normal((n, n))
+    M = A @ A.T + n * np.eye(n)
+    J = rng.standard_normal((3, n))
+    v_minus = rng.standard_normal(n)
+    v_plus, impulse, mu = solve_impact_kkt_massive(M, J, v_minus)
+    assert v_plus.shape == (n,) and impulse.shape == (3,) and isinstance(mu, float)
+    e_a = np.zeros(n)
+    e_a[STANCE_ANKLE] = 1.0
+    np.testing.assert_allclose(M @ (v_plus - v_minus), J.T @ impulse + e_a * mu, atol=1e-10)
+    np.testing.assert_allclose(J @ v_plus, 0.0, atol=1e-12)
+    assert abs(v_plus[BASE_PITCH]) < 1e-12
+
+
+def test_the_centre_of_pressure_is_defined_for_any_positive_normal_force():
+    from planar_biped.model.constraints import centre_of_pressure
+
+    assert centre_of_pressure(np.array([0.0, 0.5, -0.01])) == pytest.approx(0.02)
+    assert np.isnan(centre_of_pressure(np.array([0.0, 0.0, -0.01])))
+    assert np.isnan(centre_of_pressure(np.array([0.0, -1.0, -0.01])))

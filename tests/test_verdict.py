@@ -137,7 +137,7 @@ def test_a_relaxed_qp_is_reported_before_the_violation_it_leads_to(biped):
 
 # -- the physical verdict: what the simulated robot did ---------------------------------------
 CRITERIA = DEFAULT.physical
-T_STAR = 0.42
+T_STAR = 0.5  # [s]: step gaps of exactly representable lengths
 
 
 def upright(pitch: float = 0.0) -> State:
@@ -203,15 +203,54 @@ def test_a_fall_event_from_the_plant_fails_the_run(biped):
     monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, events=(Event(1.1004, "fall", {"why": "hip low"}),)))
     assert monitor.reason == "fall at t=1.100 s: hip low"
     assert monitor.stop(StubController(), 1.1, 2)
+    monitor = physical(biped)  # an event without a stated cause reports what it holds
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, events=(Event(1.1004, "scuff", {"depth": 0.01}),)))
+    assert monitor.reason == "scuff at t=1.100 s: {'depth': 0.01}"
+
+
+@pytest.mark.parametrize("name", ["trunk_pitch", "foot_tilt", "slip"])
+def test_exactly_at_a_threshold_is_not_beyond_it(biped, name):
+    at = getattr(CRITERIA, name)
+    monitor = physical(biped)
+    if name == "trunk_pitch":
+        step = plant_step(biped, 1.101, pitch=at)
+    else:
+        step = plant_step(biped, 1.101, measured={"foot_pitch": at if name == "foot_tilt" else 0.0,
+                                                  "slip": at if name == "slip" else 0.0})
+    monitor.on_step(1.1, np.zeros(5), step)
+    assert monitor.reason is None
+
+
+def test_the_physical_reasons_say_by_how_much(biped):
+    c = CRITERIA
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.0, "slip": -0.0304}))
+    assert monitor.reason == f"stance foot slipped at t=1.101 s: -30.4 mm beyond {c.slip * 1000:g} mm"
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.25, "slip": 0.0}))
+    assert monitor.reason == f"stance foot tipped at t=1.101 s: pitch +0.250 rad beyond {c.foot_tilt:g} rad"
+    monitor = physical(biped)
+    monitor.on_touchdown(StubController(), touchdown(1.25), 1)
+    monitor.on_step(1.0, np.zeros(5), plant_step(biped, 2.5))
+    assert monitor.reason == f"no touchdown for 1.250 s at t=2.500 s (more than {c.step_gap:g} T*): the walk stopped"
+
+
+def test_a_plant_measuring_only_part_of_the_foot_is_judged_by_its_wrench(biped):
+    for measured in ({"foot_pitch": 0.0}, {"slip": 0.0}):
+        w = simulated(biped)
+        w[1] = -1.0  # pulling on the ground
+        monitor = physical(biped)
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w, measured=measured))
+        assert monitor.reason is not None and monitor.reason.startswith("simulated u/wrench violate (11)")
 
 
 def test_a_walk_that_stops_stepping_fails_after_the_step_gap(biped):
     gap = CRITERIA.step_gap * T_STAR
     monitor = physical(biped)
-    monitor.on_touchdown(StubController(), touchdown(PUSH_END + 0.3), 1)
-    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.3 + 0.99 * gap))
+    monitor.on_touchdown(StubController(), touchdown(PUSH_END + 0.25), 1)
+    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.25 + gap))  # exactly the gap: not beyond
     assert monitor.reason is None
-    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.3 + 1.01 * gap))
+    monitor.on_step(1.0, np.zeros(5), plant_step(biped, PUSH_END + 0.25 + 1.01 * gap))
     assert monitor.reason is not None and monitor.reason.startswith("no touchdown for")
 
 
