@@ -224,8 +224,8 @@ def test_exactly_at_a_threshold_is_not_beyond_it(biped, name):
 def test_the_physical_reasons_say_by_how_much(biped):
     c = CRITERIA
     monitor = physical(biped)
-    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.0, "slip": -0.0304}))
-    assert monitor.reason == f"stance foot slipped at t=1.101 s: -30.4 mm beyond {c.slip * 1000:g} mm"
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.0, "slip": -0.0604}))
+    assert monitor.reason == f"stance foot slipped at t=1.101 s: -60.4 mm beyond {c.slip * 1000:g} mm"
     monitor = physical(biped)
     monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.25, "slip": 0.0}))
     assert monitor.reason == f"stance foot tipped at t=1.101 s: pitch +0.250 rad beyond {c.foot_tilt:g} rad"
@@ -266,6 +266,12 @@ def test_on_a_plant_that_does_not_measure_its_foot_the_simulated_wrench_is_judge
         monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w))
         assert (monitor.reason is not None) is fails
     assert monitor.reason.startswith("simulated u/wrench violate (11)")
+    # Exactly at the round-off tolerance is still compliant (min_normal_force is 0: exact in floats).
+    w = np.array([0.0, DEFAULT.contact.min_normal_force - COMPLIANCE_TOL, 0.0])
+    assert np.max(G @ np.concatenate([np.zeros(5), w]) - g) == COMPLIANCE_TOL
+    monitor = physical(biped)
+    monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w))
+    assert monitor.reason is None
     # A plant that measures its foot is judged by the foot instead, whatever its wrench.
     monitor = physical(biped)
     monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, wrench=w, measured={"foot_pitch": 0.0, "slip": 0.0}))
