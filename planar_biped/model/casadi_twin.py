@@ -16,60 +16,18 @@ omega * (r_z, -r_x); the moment about +y of a force F at r is r_z F_x - r_x F_z.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import casadi as ca
 import numpy as np
-import pinocchio as pin
 
 from ..errors import RobotModelError
 from .impact import BASE_PITCH, IMPACT_KEEP, relabel_velocities, solve_impact_kkt, solve_impact_kkt_massive
-
-_TOL = 1e-12
-_KINDS = {"JointModelPX": "PX", "JointModelPZ": "PZ", "JointModelRY": "RY"}
+from .planar import PlanarElements
 
 
-@dataclass(frozen=True)
-class _Placement:
-    """A planar SE(2) offset: translation (x, z) [m] then rotation ``angle`` about y [rad]."""
-
-    x: float
-    z: float
-    angle: float
-
-
-@dataclass(frozen=True)
-class _Elementary:
-    """One elementary joint of the tree (a composite joint contributes several)."""
-
-    kind: str  # "PX", "PZ" or "RY"
-    parent: int  # index of the parent elementary joint, -1 for the world
-    placement: _Placement
-    iv: int  # velocity index in the Pinocchio model
-    body: int  # Pinocchio joint id whose inertia hangs here, or 0 for none
-
-
-def _planar_placement(M: pin.SE3, what: str) -> _Placement:
-    R = M.rotation
-    if (abs(R[1, 1] - 1.0) > _TOL or abs(R[0, 1]) > _TOL or abs(R[1, 0]) > _TOL
-            or abs(R[1, 2]) > _TOL or abs(R[2, 1]) > _TOL):
-        raise RobotModelError(f"{what} rotates about an axis other than y: the model is not planar "
-                              "(x-z plane, joints about y); the CasADi dynamics cannot represent it")
-    # A y offset moves nothing in the x-z plane, so it is dropped.
-    return _Placement(float(M.translation[0]), float(M.translation[2]), float(np.arctan2(R[0, 2], R[0, 0])))
-
-
-def _kind(joint, what: str) -> str:
-    name = joint.shortname()
-    if name not in _KINDS:
-        raise RobotModelError(f"{what} is a {name}: the planar CasADi dynamics only support "
-                              "JointModelPX, JointModelPZ, JointModelRY and composites of them")
-    return _KINDS[name]
-
-
-class PlanarTree:
-    """The kinematic tree of a planar ``pin.Model``, flattened into elementary joints.
+class PlanarTree(PlanarElements):
+    """The kinematic tree of a planar ``pin.Model`` (``planar.PlanarElements``), as CasADi expressions.
 
     Args:
         model: a Pinocchio model whose joints are PX, PZ, RY or composites of them, all
@@ -78,38 +36,6 @@ class PlanarTree:
     Raises:
         RobotModelError: the model is not planar in that sense.
     """
-
-    def __init__(self, model: pin.Model):
-        self.model = model
-        self.nv = model.nv
-        if model.nq != model.nv:
-            raise RobotModelError("the planar CasADi dynamics need nq == nv (no quaternions, no SO(2) joints)")
-        g = model.gravity
-        if abs(g.linear[1]) > _TOL or np.any(np.abs(g.angular) > _TOL):
-            raise RobotModelError(f"gravity {g.linear} leaves the x-z plane: the model is not planar")
-        self.gravity = (float(g.linear[0]), float(g.linear[2]))
-        self.elements: list[_Elementary] = []
-        #: elementary index of each Pinocchio joint's output frame (-1 for the universe)
-        self.joint_end = [-1] * model.njoints
-        for jid in range(1, model.njoints):
-            joint = model.joints[jid]
-            what = f"joint {model.names[jid]!r}"
-            parent = self.joint_end[model.parents[jid]]
-            outer = _planar_placement(model.jointPlacements[jid], f"the placement of {what}")
-            if joint.shortname() == "JointModelComposite":
-                comp = joint.extract()
-                subs = [(_kind(j, f"a part of {what}"),
-                         _planar_placement(p, f"a part of {what}")) for j, p in zip(comp.joints, comp.jointPlacements,
-                                                                                  strict=True)]
-            else:
-                subs = [(_kind(joint, what), _Placement(0.0, 0.0, 0.0))]
-            for k, (kind, inner) in enumerate(subs):
-                # The composite's own placement precedes its first part.
-                placement = _compose(outer, inner) if k == 0 else inner
-                last = k == len(subs) - 1
-                self.elements.append(_Elementary(kind, parent, placement, joint.idx_v + k, jid if last else 0))
-                parent = len(self.elements) - 1
-            self.joint_end[jid] = parent
 
     # -- forward kinematics ------------------------------------------------------------
     def _frames(self, q) -> list[tuple]:
@@ -134,12 +60,8 @@ class PlanarTree:
 
     def frame_pose(self, q, frame_name: str):
         """World (x [m], z [m], pitch about +y [rad]) of a Pinocchio frame, as a 3-vector expression."""
-        if not self.model.existFrame(frame_name):
-            raise RobotModelError(f"the model has no frame {frame_name!r}")
-        frame = self.model.frames[self.model.getFrameId(frame_name)]
-        end = self.joint_end[frame.parentJoint]
+        end, p = self.frame(frame_name)
         th, x, z = (0.0, 0.0, 0.0) if end < 0 else self._frames(q)[end]
-        p = _planar_placement(frame.placement, f"frame {frame_name!r}")
         x, z = _moved(th, x, z, p.x, p.z)
         return ca.vertcat(x, z, th + p.angle)
 
@@ -205,11 +127,6 @@ class PlanarTree:
                 ex, ez = _axis(frames[i][0], el.kind)
                 tau[el.iv] = fx[i] * ex + fz[i] * ez
         return ca.vertcat(*tau)
-
-
-def _compose(a: _Placement, b: _Placement) -> _Placement:
-    x, z = _moved(a.angle, a.x, a.z, b.x, b.z)
-    return _Placement(x, z, a.angle + b.angle)
 
 
 def _rotate(th, x, z):

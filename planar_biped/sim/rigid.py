@@ -12,8 +12,20 @@ The stance foot is glued flat: this plant shares the controller's exact model, w
 what makes it the reference for the paper's experiments (and what an independent engine,
 with a real contact model, can be compared against).
 
-The integrator works in the stance model's own coordinates q' = STANCE_SIGN * q1 so that
-a stage costs one ``pin.aba`` call.
+Two implementations of the same plant, chosen by ``RigidPlant(..., compiled=...)``:
+
+* compiled (the default): one numba call per control period (``model.compiled.plant_step``)
+  does the RK4 stages, the push's generalised force, the simulated wrench and the heights
+  the touchdown and fall checks need, on planar articulated-body dynamics generated at run
+  time from the Pinocchio stance model's own parameters (and tested equal to
+  ``pin.aba``/``pin.rnea``/``pin.crba``);
+* Pinocchio (``compiled=False``), the reference the tests compare the compiled one against:
+  the integrator works in the stance model's own coordinates q' = STANCE_SIGN * q1 so that a
+  stage costs one ``pin.aba`` call.
+
+Both split intervals at push boundaries the same way, locate touchdowns with the same
+Illinois iteration and apply the same impact law; they differ by round-off only (about
+1e-15 per step, which a touchdown located to ``SimConfig.event_tol`` can turn into ~1e-9).
 
 The swing foot is held flat by an ideal holonomic constraint (its ankle angle is
 ``coordinates.swing_ankle_angle(q1)``). A massless foot needs no torque for it; a massive
@@ -33,7 +45,8 @@ from numba import njit
 from ..config import DEFAULT, SimConfig
 from ..errors import ParameterError, StateError
 from ..model.biped import Biped
-from ..model.coordinates import NQ1, STANCE_SIGN, other_side
+from ..model.compiled import CompiledStance, plant_step
+from ..model.coordinates import NQ1, SIDES, STANCE_SIGN, other_side
 from ..model.impact import impact
 from ..model.stance import StanceModel
 from ..model.state import State
@@ -87,25 +100,40 @@ def rk4_combine(q, v, v2, v3, v4, k1, k2, k3, k4, h):
     return qn, vn
 
 
+#: The push over an interval without one: (fx, fz) [N] and "acts" = 0, read-only.
+_NO_PUSH = np.zeros(3)
+_NO_PUSH.flags.writeable = False
+_NO_PUSHES = _NO_PUSH.reshape(1, 3)
+#: The push vector reported for a tick without one [N], read-only (shared by every such tick).
+_ZERO_PUSH = np.zeros(2)
+_ZERO_PUSH.flags.writeable = False
+
+
 class RigidPlant:
     """The built-in plant (``plant.Plant``): rigid flat-foot contact, exact impacts, RK4.
 
     Args:
         biped: the robot.
         config: step size, fall criteria and event accuracy.
+        compiled: integrate with the compiled kernels (``model.compiled``) rather than
+            through Pinocchio's Python binding; the two agree to round-off.
 
     Raises:
         ParameterError: a non-positive step size.
     """
 
-    def __init__(self, biped: Biped, config: SimConfig = DEFAULT.sim):
+    def __init__(self, biped: Biped, config: SimConfig = DEFAULT.sim, compiled: bool = True):
         if not (np.isfinite(config.dt) and config.dt > 0):
             raise ParameterError(f"dt must be positive, got {config.dt}")
         self.biped = biped
         self.config = config
         self.dt = config.dt
+        self.compiled = compiled
         self.pushes: tuple[Push, ...] = ()
         self.t = 0.0
+        # Each plant has its own kernels' workspaces (the kernels overwrite them).
+        self._kernels = {s: CompiledStance(biped.stance[s]) for s in SIDES} if compiled else {}
+        self._h = np.zeros(1)
 
     def reset(self, state: State, pushes: Sequence[Push] = ()) -> None:
         """Start at ``state`` at t = 0."""
@@ -113,31 +141,34 @@ class RigidPlant:
         self.t = 0.0
         self.side, self.x_sole = state.side, state.x_sole
         self.stance = self.biped.stance[state.side]
-        self.q, self.v = STANCE_SIGN * state.q1, STANCE_SIGN * state.dq1
+        self.q1, self.dq1 = state.q1.copy(), state.dq1.copy()
         self.peak = self.stance.heights(state.q1)[0]  # the swing foot's highest point this step [m]
         self.fallen = False
 
     def snapshot(self) -> tuple:
         """The plant's state, for ``sim.loop.run_until`` (pushes are not part of it)."""
-        return (self.t, self.side, self.x_sole, self.q.copy(), self.v.copy(), self.peak, self.fallen)
+        return (self.t, self.side, self.x_sole, self.q1.copy(), self.dq1.copy(), self.peak, self.fallen)
 
     def restore(self, snapshot: tuple, pushes: Sequence[Push] = ()) -> None:
         """Continue from a ``snapshot()``, with ``pushes`` to apply from then on."""
         self.pushes = tuple(pushes)
-        self.t, self.side, self.x_sole, q, v, self.peak, self.fallen = snapshot
-        self.q, self.v = q.copy(), v.copy()
+        self.t, self.side, self.x_sole, q1, dq1, self.peak, self.fallen = snapshot
+        self.q1, self.dq1 = q1.copy(), dq1.copy()
         self.stance = self.biped.stance[self.side]
 
     def state(self) -> State:
-        """The current state."""
-        return State.unchecked(self.side, self.x_sole, STANCE_SIGN * self.q, STANCE_SIGN * self.v)
+        """The current state (its arrays are the plant's own, never changed in place)."""
+        return State.unchecked(self.side, self.x_sole, self.q1, self.dq1)
 
     def step(self, u: np.ndarray, t_end: float) -> PlantStep:
         """Hold ``u`` [N m] from ``self.t`` until ``t_end`` [s] or the touchdown inside it."""
+        if self.compiled:
+            return self._step_compiled(u, t_end)
         u = np.asarray(u, dtype=float)
         if u.shape != (NQ1,) or not np.isfinite(u.sum()):
             raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
-        t, stance, q, v = self.t, self.stance, self.q, self.v
+        t, stance = self.t, self.stance
+        q, v = STANCE_SIGN * self.q1, STANCE_SIGN * self.dq1
         tau = STANCE_SIGN * u if stance.nj == NQ1 else np.append(STANCE_SIGN * u, 0.0)
         first: list = []
         q_new, v_new = self._rk4(stance, q, v, tau, t, t_end, first)
@@ -146,16 +177,69 @@ class RigidPlant:
         push_vector = np.zeros(2) if push is None else push
         height, hip, knee = stance.heights(STANCE_SIGN * q_new)
         if height < 0.0 and self.peak >= self.config.touchdown_rise:
-            touchdown, events = self._touchdown(stance, q, v, tau, t, t_end)
+            touchdown, events = self._touchdown(t, t_end, lambda c: self._rk4(stance, q, v, tau, t, c),
+                                                lambda qv: self._height(stance, qv[0]), q, v)
             return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events, ankle)
-        self.q, self.v, self.t = q_new, v_new, t_end
-        self.peak = max(self.peak, height)
-        events = ()
+        self.q1, self.dq1, self.t = STANCE_SIGN * q_new, STANCE_SIGN * v_new, t_end
+        return self._advanced(t_end, height, hip, knee, wrench, push_vector, ankle)
+
+    def _step_compiled(self, u: np.ndarray, t_end: float) -> PlantStep:
+        """``step`` on the compiled kernels: one call per interval, touchdowns aside."""
+        if not isinstance(u, np.ndarray) or u.dtype != np.float64:
+            u = np.asarray(u, dtype=float)
+        if u.shape != (NQ1,):
+            raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
+        t, q1, dq1 = self.t, self.q1, self.dq1
+        k = self._kernels[self.side]
+        if self.pushes:
+            hs, forces = self._pieces(t, t_end)
+            push = push_at(self.pushes, t)
+            push0 = _NO_PUSH if push is None else np.array([push[0], push[1], 1.0])
+            push_vector = _ZERO_PUSH if push is None else push
+        else:
+            hs, forces, push0, push_vector = self._h, _NO_PUSHES, _NO_PUSH, _ZERO_PUSH
+            hs[0] = t_end - t
+        q_new, v_new, wrench, ankle, height, hip, knee, finite = plant_step(
+            k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats, q1, dq1, u, hs, forces, push0, True)
+        if not finite:
+            raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
+        if height < 0.0 and self.peak >= self.config.touchdown_rise:
+            def motion(c: float) -> tuple[np.ndarray, np.ndarray, float]:
+                hs_c, forces_c = self._pieces(t, c)
+                q_c, v_c, _, _, h_c, _, _, _ = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs,
+                                                          k.mats, q1, dq1, u, hs_c, forces_c, _NO_PUSH, False)
+                return q_c, v_c, h_c
+
+            touchdown, events = self._touchdown(t, t_end, motion, lambda m: m[2], STANCE_SIGN * q1,
+                                                STANCE_SIGN * dq1, compiled=True)
+            return PlantStep(touchdown.t, self.state(), wrench, push_vector, touchdown, events, ankle)
+        self.q1, self.dq1, self.t = q_new, v_new, t_end
+        return self._advanced(t_end, height, hip, knee, wrench, push_vector, ankle)
+
+    def _pieces(self, t0: float, t1: float) -> tuple[np.ndarray, np.ndarray]:
+        """The interval's pieces [s] split at push boundaries, and each piece's push (fx, fz, acts) [N]."""
+        cuts = self._boundaries(t0, t1) if self.pushes else [t0, t1]
+        hs = np.empty(len(cuts) - 1)
+        forces = np.zeros((len(cuts) - 1, 3))
+        for i, (a, b) in enumerate(zip(cuts[:-1], cuts[1:], strict=True)):
+            hs[i] = b - a
+            push = push_at(self.pushes, 0.5 * (a + b)) if self.pushes else None
+            if push is not None:
+                forces[i] = (push[0], push[1], 1.0)
+        return hs, forces
+
+    def _advanced(self, t_end: float, height: float, hip: float, knee: float, wrench: np.ndarray,
+                  push_vector: np.ndarray, ankle: float) -> PlantStep:
+        """The step that reached ``t_end`` without a touchdown: the peak, the fall check, the report."""
+        if height > self.peak:
+            self.peak = height
+        events: tuple[Event, ...] = ()
         if not self.fallen:
             fall = self._fall_check(t_end, height, hip, knee)
             if fall is not None:
                 events, self.fallen = (fall,), True
-        return PlantStep(t_end, self.state(), wrench, push_vector, None, events, ankle)
+        return PlantStep(t_end, State.unchecked(self.side, self.x_sole, self.q1, self.dq1), wrench, push_vector,
+                         None, events, ankle)
 
     def _wrench(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, a: np.ndarray,
                 push: np.ndarray | None) -> tuple[np.ndarray, float]:
@@ -172,11 +256,16 @@ class RigidPlant:
             full = full - stance.push_jacobian_floating(push)
         return full[:3].copy(), (float(full[-1]) if stance.nj > NQ1 else 0.0)
 
-    def _touchdown(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, t0: float,
-                   t1: float) -> tuple[Touchdown, tuple[Event, ...]]:
-        """Locate the touchdown in (t0, t1], apply the impact law (6) and relabel the legs."""
-        t_c, q_c, v_c = self._locate_touchdown(stance, q, v, tau, t0, t1)
-        result = impact(stance, STANCE_SIGN * q_c, STANCE_SIGN * v_c)
+    def _touchdown(self, t0: float, t1: float, motion, height, q: np.ndarray, v: np.ndarray,
+                   compiled: bool = False) -> tuple[Touchdown, tuple[Event, ...]]:
+        """Locate the touchdown in (t0, t1], apply the impact law (6) and relabel the legs.
+
+        ``motion(c)`` integrates from (t0, q, v) to c and ``height(motion(c))`` is the swing
+        sole's height there [m]; with ``compiled`` the motion's state is in URDF signs.
+        """
+        t_c, state_c = self._locate_touchdown(t0, t1, motion, height, self._height(self.stance, q))
+        q_c, v_c = (state_c[0], state_c[1]) if compiled else (STANCE_SIGN * state_c[0], STANCE_SIGN * state_c[1])
+        result = impact(self.stance, q_c, v_c)
         landed = other_side(self.side)
         touchdown = Touchdown(t_c, landed, result.step, (float(result.impulse[0]), float(result.impulse[1])),
                               result.energy_loss)
@@ -186,7 +275,7 @@ class RigidPlant:
         events = (Event(t_c, "impact_invalid", {"why": problems}),) if problems else ()
         self.side, self.stance = landed, self.biped.stance[landed]
         self.x_sole += result.step
-        self.q, self.v = STANCE_SIGN * result.q1, STANCE_SIGN * result.dq1
+        self.q1, self.dq1 = result.q1, result.dq1
         self.peak = 0.0
         self.t = t_c
         return touchdown, events
@@ -235,24 +324,27 @@ class RigidPlant:
     def _height(stance: StanceModel, q: np.ndarray) -> float:
         return stance.heights(STANCE_SIGN * q)[0]
 
-    def _locate_touchdown(self, stance, q, v, tau, t0, t1) -> tuple[float, np.ndarray, np.ndarray]:
-        """Find the time in (t0, t1] where the swing sole reaches the ground (Illinois method)."""
+    def _locate_touchdown(self, t0: float, t1: float, motion, height, fa: float) -> tuple[float, tuple]:
+        """Find the time in (t0, t1] where the swing sole reaches the ground (Illinois method).
+
+        Returns:
+            (the time [s], ``motion`` there).
+        """
         a, b = t0, t1
-        fa = self._height(stance, q)
-        qb, vb = self._rk4(stance, q, v, tau, t0, t1)
-        fb = self._height(stance, qb)
+        mb = motion(t1)
+        fb = height(mb)
         side = 0
-        best = (b, qb, vb)
+        best = (b, mb)
         for _ in range(100):
             if b - a <= self.config.event_tol:
                 break
             c = b - fb * (b - a) / (fb - fa)
             if not a < c < b:
                 c = 0.5 * (a + b)
-            qc, vc = self._rk4(stance, q, v, tau, t0, c)
-            fc = self._height(stance, qc)
+            mc = motion(c)
+            fc = height(mc)
             if fc <= 0.0:
-                b, fb, best = c, fc, (c, qc, vc)
+                b, fb, best = c, fc, (c, mc)
                 if side == -1:
                     fa *= 0.5
                 side = -1
