@@ -398,7 +398,8 @@ def accelerations(tree, geometry, meta, consts, ws, vecs, mats, q5, v5, tau, fx,
 
 
 @njit(cache=True)
-def plant_step(tree, geometry, meta, consts, ws, vecs, mats, q1, dq1, u, hs, pushes, push0, wrench_too):
+def plant_step(tree, geometry, meta, consts, ws, vecs, mats, q1, dq1, u, hs, pushes, push0, wrench_too, q_out, v_out,
+               wrench):
     """One hold interval of the built-in plant: RK4 over its pieces, the wrench at its start, heights at its end.
 
     Args:
@@ -416,11 +417,14 @@ def plant_step(tree, geometry, meta, consts, ws, vecs, mats, q1, dq1, u, hs, pus
         pushes: (k, 3) over each piece, the push (fx, fz) [N] and 1.0 if it acts (else 0.0).
         push0: (3,) likewise at the interval's start, for the wrench.
         wrench_too: compute the wrench (False: only the motion and the heights, for root finding).
+        q_out: (5,) receives q1 at the end, URDF signs [rad].
+        v_out: (5,) receives dq1 at the end [rad/s].
+        wrench: (3,) receives the wrench (f_t [N], f_n [N], m_y [N m]) at the start, push
+            included (zeros unless ``wrench_too``).
 
     Returns:
-        (q1, dq1 at the end (URDF signs, new arrays); the wrench (f_t [N], f_n [N], m_y [N m])
-        at the start, push included; the swing ankle's torque there [N m] (0 for a massless
-        foot); the swing sole's, the hip's and the lower knee's heights at the end [m];
+        (the swing ankle's torque at the start [N m] (0 for a massless foot, or without
+        ``wrench_too``); the swing sole's, the hip's and the lower knee's heights at the end [m];
         whether u is finite).
     """
     nb, nj = meta[_NB], meta[_NJ]
@@ -461,7 +465,7 @@ def plant_step(tree, geometry, meta, consts, ws, vecs, mats, q1, dq1, u, hs, pus
         for i in range(NQ1):
             qs[i] = qs[i] + w * (vs[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i])
             vs[i] = vs[i] + w * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    wrench = np.zeros(3)
+    wrench[:] = 0.0
     ankle = 0.0
     if wrench_too:
         _fill(meta, consts, q, vecs[_Q])
@@ -485,9 +489,7 @@ def plant_step(tree, geometry, meta, consts, ws, vecs, mats, q1, dq1, u, hs, pus
     sole = ws[e, _Z] - ws[e, _S] * consts[_ANKLE_X] + ws[e, _C] * consts[_ANKLE_Z] - consts[_ANKLE_HEIGHT]
     hip = ws[meta[_HIP], _Z]
     knee = min(ws[meta[_STANCE_KNEE], _Z], ws[meta[_SWING_KNEE], _Z])
-    out_q = np.empty(NQ1)
-    out_v = np.empty(NQ1)
     for i in range(NQ1):
-        out_q[i] = STANCE_SIGN[i] * qs[i]
-        out_v[i] = STANCE_SIGN[i] * vs[i]
-    return out_q, out_v, wrench, ankle, sole, hip, knee, finite
+        q_out[i] = STANCE_SIGN[i] * qs[i]
+        v_out[i] = STANCE_SIGN[i] * vs[i]
+    return ankle, sole, hip, knee, finite

@@ -199,15 +199,17 @@ class RigidPlant:
         else:
             hs, forces, push0, push_vector = self._h, _NO_PUSHES, _NO_PUSH, _ZERO_PUSH
             hs[0] = t_end - t
-        q_new, v_new, wrench, ankle, height, hip, knee, finite = plant_step(
-            k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats, q1, dq1, u, hs, forces, push0, True)
+        q_new, v_new, wrench = np.empty(NQ1), np.empty(NQ1), np.empty(3)
+        ankle, height, hip, knee, finite = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats,
+                                                      q1, dq1, u, hs, forces, push0, True, q_new, v_new, wrench)
         if not finite:
             raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
         if height < 0.0 and self.peak >= self.config.touchdown_rise:
             def motion(c: float) -> tuple[np.ndarray, np.ndarray, float]:
                 hs_c, forces_c = self._pieces(t, c)
-                q_c, v_c, _, _, h_c, _, _, _ = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs,
-                                                          k.mats, q1, dq1, u, hs_c, forces_c, _NO_PUSH, False)
+                q_c, v_c = np.empty(NQ1), np.empty(NQ1)
+                _, h_c, _, _, _ = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats, q1, dq1, u,
+                                             hs_c, forces_c, _NO_PUSH, False, q_c, v_c, np.empty(3))
                 return q_c, v_c, h_c
 
             touchdown, events = self._touchdown(t, t_end, motion, lambda m: m[2], STANCE_SIGN * q1,
