@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+import pytest
 
 from planar_biped.control import tracking
 from planar_biped.model import STANCE_SIGN
@@ -100,3 +101,69 @@ def test_constraint_rows_on_rnea_output_are_the_same_rows(biped, rng):
     rnea_output = np.concatenate([wrench, STANCE_SIGN * u])  # [lambda; u'] with u = S u'
     np.testing.assert_allclose(G_rnea @ rnea_output, G @ np.concatenate([u, wrench]), rtol=1e-14)
     np.testing.assert_array_equal(g_rnea, g)
+
+
+def test_fused_reference_kernel_is_the_family_then_the_law(rng):
+    """reference_into = family_eval then tracking_terms, written into the tick's buffers: the same numbers, bitwise."""
+    a = rng.normal(size=(5, 5, 5))
+    q, dq = rng.normal(size=5), rng.normal(size=5)
+    p1, p2, dpm, ddp, h = 0.43, 0.17, rng.normal(size=2), rng.normal(size=2), 5e-4
+    for extra in (np.zeros((0, 5)), rng.normal(size=(1, 5))):
+        nj = 5 + extra.shape[0]
+        qs, vs, sje, sce = np.zeros(3 + nj), np.zeros(3 + nj), np.zeros((nj, 2)), np.zeros(nj)
+        tracking.reference_into(a, p1, p2, q, dq, *dpm, *ddp, h, 400.0, 40.0, STANCE_SIGN, extra, qs, vs, sje, sce)
+        qd, J, n = family_eval(a, p1, p2, *dpm)
+        expected = tracking.tracking_terms(q, dq, qd, J, n, *dpm, *ddp, h, 400.0, 40.0, STANCE_SIGN, extra)
+        for got, want in zip((sje, sce, qs[3:], vs[3:]), expected, strict=True):
+            np.testing.assert_array_equal(got, want)
+        assert not qs[:3].any() and not vs[:3].any()  # the base stays at rest
+
+
+@pytest.mark.parametrize("free", [(), (0,), (1,), (0, 1)])
+def test_tick_rows_are_the_rows_of_15_and_17_and_its_exact_skip(rng, free):
+    """tick_rows = affine_wrench_torque, qp_rows, the barrier rows, the skip test and command, bitwise."""
+    m = 15
+    G, g = rng.normal(size=(m, 8)), rng.normal(size=m) + 30.0
+    M = rng.normal(size=(8, 8))
+    rnea0, sje, sce = rng.normal(size=8), rng.normal(size=(5, 2)), rng.normal(size=5)
+    x0, x1 = 0.3, -0.2
+    barrier = np.array([0.42, 0.05, 1.1, 0.30, 0.65, 20.0, 0.2])
+    n_extra = 2 * (0 in free) + (1 in free)
+    C, d = np.zeros((m + n_extra, len(free))), np.zeros(m + n_extra)
+    WJ, base, x_ref = np.zeros((8, 2)), np.zeros(8), np.zeros(max(len(free), 1))
+    commanded, u = np.zeros(8), np.zeros(5)
+    codes = (free + (-1, -1))[:2]
+    feasible = tracking.tick_rows(M, rnea0, sje, sce, G, g, codes[0], codes[1], x0, x1, barrier, WJ, base, C, d, x_ref,
+                                  STANCE_SIGN, commanded, u)
+    WJ_ref, base_ref = tracking.affine_wrench_torque(M, rnea0, sje, sce)
+    np.testing.assert_array_equal(WJ, WJ_ref)
+    np.testing.assert_array_equal(base, base_ref)
+    ddp = (x0, x1) if free else (0.0, 0.0)
+    out_ref, u_ref = tracking.command(WJ_ref, base_ref, *ddp, STANCE_SIGN)
+    np.testing.assert_array_equal(commanded, out_ref)
+    np.testing.assert_array_equal(u, u_ref)
+    if not free:
+        assert feasible
+        return
+    C_ref, d_ref = np.zeros((m, len(free))), np.zeros(m)
+    if len(free) == 2:
+        tracking.qp_rows(G, g, WJ_ref, base_ref, 0, 1, 0.0, C_ref, d_ref)
+    else:
+        tracking.qp_rows(G, g, WJ_ref, base_ref, free[0], -1, (x0, x1)[1 - free[0]], C_ref, d_ref)
+    np.testing.assert_array_equal(C[:m], C_ref)
+    np.testing.assert_array_equal(d[:m], d_ref)
+    p1, dp1, dp2, lo, hi, k, pace = barrier
+    rows = []
+    if 0 in free:
+        rows += [(np.eye(len(free))[0], k * k * (hi - p1) - 2.0 * k * dp1),
+                 (-np.eye(len(free))[0], -(k * k * (lo - p1) - 2.0 * k * dp1))]
+    if 1 in free:
+        rows.append((-np.eye(len(free))[free.index(1)], -k * (pace - dp2)))
+    for r, (c, b) in enumerate(rows):
+        np.testing.assert_array_equal(C[m + r], c)
+        assert d[m + r] == b
+    np.testing.assert_array_equal(x_ref, [(x0, x1)[i] for i in free])
+    assert feasible == bool(np.all(C @ x_ref <= d))
+    # And a regulation that breaks a row of (15) is not skipped.
+    assert not tracking.tick_rows(M, rnea0, sje, sce, G, g - 1e6, codes[0], codes[1], x0, x1, barrier, WJ, base, C, d,
+                                  x_ref, STANCE_SIGN, commanded, u)

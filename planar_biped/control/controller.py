@@ -28,6 +28,7 @@ form, ``tracking.tracking_terms``); this removes the first-order error (steady w
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -38,9 +39,10 @@ from ..errors import ParameterError
 from ..model.biped import Biped
 from ..model.coordinates import NQ1, SIDES, STANCE_SIGN
 from ..model.state import State
+from ..reference.family import Family
 from ..reference.protocol import ReferenceFamily
 from .qp import AccelerationQP, QPStatus
-from .tracking import affine_wrench_torque, command, qp_rows, tracking_terms
+from .tracking import command_into, reference_into, tick_rows, tracking_into
 
 #: The adaptation strategies of section 5.1.
 STRATEGIES = ("none", "p1", "p2", "both")
@@ -130,6 +132,19 @@ class AdaptiveController:
         self._joint_sign = stance.joint_sign
         # A massive swing foot's ankle is a further joint, slaved to the five: its row.
         self._extra = np.zeros((0, NQ1)) if stance.nj == NQ1 else stance.swing_row[None, :].copy()
+        # The tick's buffers, written by the compiled calls.
+        self._sje = np.zeros((stance.nj, 2))
+        self._sce = np.zeros(stance.nj)
+        self._x_ref = np.zeros(max(len(self.free), 1))
+        self._WJ = np.zeros((self._models["left"].nv, 2))
+        self._base = np.zeros(self._models["left"].nv)
+        # (p1, p1_dot, p2_dot) are written each tick, the rest is the configuration's.
+        self._barrier = np.array([0.0, 0.0, 0.0, *config.p1_domain, config.domain_rate, config.min_pace])
+        self._midpoint = config.zoh_midpoint
+        self._free_codes = (self.free + (-1, -1))[:2] if self.free else (-1, -1)
+        # The built-in family is evaluated inside the compiled call (the same numbers as
+        # ``Family.evaluate``); any other ReferenceFamily through its own ``evaluate``.
+        self._coefficients = family.coefficients if type(family) is Family else None
         self.p1_ref = family.p1_star
         self.qp_recorder: list | None = None
         self.reset()
@@ -239,67 +254,59 @@ class AdaptiveController:
         ddp1, ddp2 = self._ddp1, self._ddp2
         # The law is evaluated at the middle of the hold interval (module docstring).
         h = 0.0
-        if self.config.zoh_midpoint:
-            h = 0.5 * ((np.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
+        if self._midpoint:
+            h = 0.5 * ((math.floor(t / self.dt + 1e-9) + 1.0) * self.dt - t)
         hh = 0.5 * h * h
         dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
         p1m = p1 + h * dp1 + hh * ddp1
         lo, hi = self.config.p1_domain
         if not lo <= p1m <= hi:  # only after a relaxed QP let p1 run into its domain's edge
             p1m = min(max(p1m, lo), hi)
-        qd, J, n = self.family.evaluate((p1m, p2 + h * dp2 + hh * ddp2), (dpm1, dpm2))
-        # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs.
+        p2m = p2 + h * dp2 + hh * ddp2
+        # (14) as v = Je p_ddot + ce at the mid-interval state, in the stance model's signs,
+        # and that state into the stance model's configuration qs, vs.
         qs, vs = self._q[side], self._v[side]
-        sje, sce, qs[3:], vs[3:] = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,
-                                                  STANCE_SIGN, self._extra)
+        if self._coefficients is not None:
+            # Family.evaluate's domain check cannot fail here: p1m lies in p1_domain, inside
+            # the family's (checked at construction).
+            reference_into(self._coefficients, p1m, p2m, q, dq, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd,
+                           STANCE_SIGN, self._extra, qs, vs, self._sje, self._sce)
+        else:
+            qd, J, n = self.family.evaluate((p1m, p2m), (dpm1, dpm2))
+            tracking_into(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, self.kp, self.kd, STANCE_SIGN, self._extra,
+                          qs, vs, self._sje, self._sce)
         # (7)-(8): [lambda; u'] = M (S v) + N q_dot + G, affine in p_ddot as WJ p_ddot + base.
         model, data = self._models[side], self._data[side]
         M = pin.crba(model, data, qs)
         rnea0 = pin.rnea(model, data, qs, vs, self._zero)
-        WJ, base = affine_wrench_torque(M, rnea0, sje, sce)
-        ddp_x = self.regulation()
-        status = QPStatus.NONE
-        if self.free:
-            ddp1, ddp2, status = self._solve_qp(ddp_x, WJ, base)
-        else:  # 'none': pure tracking of the fixed trajectory
+        x0, x1 = self.regulation()
+        b = self._barrier
+        b[0], b[1], b[2] = self._p1, self._dp1, self._dp2
+        free0, free1 = self._free_codes
+        commanded, u = np.empty(self._nj + 3), np.empty(self._nj)
+        feasible = tick_rows(M, rnea0, self._sje, self._sce, self._G, self._g, free0, free1, x0, x1, b, self._WJ,
+                             self._base, self._C, self._d, self._x_ref, self._joint_sign, commanded, u)
+        if not self.free:  # 'none': pure tracking of the fixed trajectory
             ddp1 = ddp2 = 0.0
-        commanded, u = command(WJ, base, ddp1, ddp2, self._joint_sign)
+            status = QPStatus.NONE
+        else:
+            if self.qp_recorder is not None:
+                self.qp_recorder.append((self._x_ref.copy(), self._C.copy(), self._d.copy()))
+            assert self.qp is not None
+            if feasible:
+                # (17)'s exact skip: the regulation satisfies every row, so it is the solution.
+                self.qp.skipped()
+                ddp1, ddp2, status = x0, x1, QPStatus.SOLVED
+            else:
+                result = self.qp.solve_proxsuite(self._x_ref, self._C, self._d)
+                ddp = [x0, x1]
+                for j, i in enumerate(self.free):
+                    ddp[i] = float(result.x[j])
+                ddp1, ddp2, status = ddp[0], ddp[1], result.status
+                command_into(self._WJ, self._base, ddp1, ddp2, self._joint_sign, commanded, u)
         self._ddp1, self._ddp2 = ddp1, ddp2
         self._info = TickInfo((p1, p2), (dp1, dp2), (ddp1, ddp2), status, commanded)
         return u if self._nj == NQ1 else u[:NQ1]
-
-    def _solve_qp(self, ddp_x: tuple[float, float], WJ: np.ndarray,
-                  base: np.ndarray) -> tuple[float, float, QPStatus]:
-        """(17): p_ddot closest to (16) such that the commanded u and wrench satisfy (15)."""
-        free = self.free
-        m = self._G.shape[0]
-        C, d = self._C, self._d
-        if self._fixed:
-            qp_rows(self._G, self._g, WJ, base, free[0], -1, ddp_x[self._fixed[0]], C, d)
-        else:
-            qp_rows(self._G, self._g, WJ, base, 0, 1, 0.0, C, d)
-        cfg = self.config
-        k = cfg.domain_rate
-        row = m
-        if 0 in free:
-            # Second-order barrier: p1 approaches a domain edge at most critically damped.
-            lo, hi = cfg.p1_domain
-            j = free.index(0)
-            damping = 2.0 * k * self._dp1
-            C[row, j], d[row] = 1.0, k * k * (hi - self._p1) - damping
-            C[row + 1, j], d[row + 1] = -1.0, -(k * k * (lo - self._p1) - damping)
-            row += 2
-        if 1 in free:
-            C[row, free.index(1)], d[row] = -1.0, -k * (cfg.min_pace - self._dp2)
-        x_ref = np.array([ddp_x[i] for i in free])
-        if self.qp_recorder is not None:
-            self.qp_recorder.append((x_ref.copy(), C.copy(), d.copy()))
-        assert self.qp is not None
-        result = self.qp.solve(x_ref, C, d)
-        ddp = list(ddp_x)
-        for j, i in enumerate(free):
-            ddp[i] = float(result.x[j])
-        return ddp[0], ddp[1], result.status
 
     def info(self) -> TickInfo:
         """This tick's decision (``TickInfo``)."""

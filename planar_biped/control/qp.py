@@ -116,6 +116,8 @@ class AccelerationQP:
         self._d_slack = np.zeros(2 * n_in)
         self._lower = np.full(n_in, -_INF)
         self._multipliers: np.ndarray | None = None
+        self._no_multipliers = np.zeros(n_in)
+        self._no_multipliers.flags.writeable = False
 
     def _build(self) -> None:
         """Fresh ProxSuite solvers, never called yet."""
@@ -138,8 +140,8 @@ class AccelerationQP:
     def restore(self, snapshot: tuple) -> None:
         """Continue from a ``snapshot()``: fresh solvers, the recorded problems replayed into them."""
         self._build()
-        for x_ref, C, d in snapshot:
-            self.solve(x_ref, C, d)
+        for x_ref, C, d in snapshot:  # each reached ProxSuite: replay it there, whatever a skip test says
+            self.solve_proxsuite(x_ref, C, d)
 
     def _configure(self, qp: proxqp.dense.QP) -> None:
         qp.settings.eps_abs = self.EPS
@@ -170,8 +172,26 @@ class AccelerationQP:
             d: their right-hand sides.
         """
         if np.all(C @ x_ref <= d):
-            self._multipliers = np.zeros(self.n_in)  # no row active
+            self.skipped()
             return QPResult(x_ref.copy(), QPStatus.SOLVED, 0, 0.0)
+        return self.solve_proxsuite(x_ref, C, d)
+
+    def skipped(self) -> None:
+        """Record that this tick's x_ref satisfied every row, so was the solution and ProxSuite was not called.
+
+        For a caller that checked the rows itself (``control.tracking.tick_rows``) instead of
+        calling ``solve``; ``kkt_residual`` then reports zero multipliers.
+        """
+        self._multipliers = self._no_multipliers
+
+    def solve_proxsuite(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
+        """``solve`` for a tick whose x_ref violates a row: ProxSuite, its retries, then the slack QP.
+
+        Args:
+            x_ref: the regulation (16) for the free components of p_ddot.
+            C: the rows of (15) (and the domain and pace barriers), C x <= d.
+            d: their right-hand sides.
+        """
         self._multipliers = None
         self._history.append((x_ref.copy(), C.copy(), d.copy()))
         g = -x_ref

@@ -5,6 +5,11 @@ separate numpy calls each costs about a microsecond of interpreter overhead, far
 the arithmetic, so this glue between the Pinocchio and ProxSuite calls is compiled with
 numba. Nothing here models the dynamics: M, N, G come from Pinocchio; these functions only
 combine them. ``f.py_func`` is the uncompiled Python version of each (the tests check both).
+
+A tick makes two compiled calls around Pinocchio's crba and rnea: ``reference_into`` (the
+family (12) and the law (14), into the tick's buffers) and ``tick_rows`` (the affine maps,
+the rows of (15), the exact skip of (17) and the command at the regulation); a third,
+``command``, only when ProxSuite had to move p_ddot.
 """
 
 from __future__ import annotations
@@ -13,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..model.coordinates import NQ1
+from ..reference.family import family_eval
 
 
 @njit(cache=True)
@@ -162,3 +168,153 @@ def command(WJ, base, ddp0, ddp1, sign):
     for i in range(nv - 3):
         u[i] = sign[i] * out[3 + i]
     return out, u
+
+
+@njit(cache=True)
+def tracking_into(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign, extra, qs, vs, sje, sce):
+    """``tracking_terms`` written into the tick's buffers: S q_mid, S dq_mid into the joints of ``qs``, ``vs``.
+
+    Args:
+        q: joint angles q1 (5,) [rad] at the start of the interval.
+        dq: joint velocities (5,) [rad/s] at the start of the interval.
+        qd: the reference q1d (5,) [rad] at the mid-interval p.
+        J: dq1d/dp (5, 2) at the mid-interval p.
+        n: (dJ/dt) dp (5,) at the mid-interval p and p_dot.
+        dpm0: mid-interval p1_dot [m/s].
+        dpm1: mid-interval p2_dot [-].
+        ddp0: last tick's p1_ddot [m/s^2], for the predicted state.
+        ddp1: last tick's p2_ddot [1/s], for the predicted state.
+        h: half the hold interval [s]; 0 evaluates the law at the start.
+        kp: stiffness K of (14) [1/s^2].
+        kd: damping Lambda of (14) [1/s].
+        sign: (5,) signs from q1 to the stance model's joint coordinates.
+        extra: (e, 5) rows of the stance model's further joints in the signed five.
+        qs: the stance model's configuration (nv,): its last nj entries receive S q_mid [rad].
+        vs: its velocity (nv,): the last nj entries receive S dq_mid [rad/s].
+        sje: (nj, 2) receives S Je.
+        sce: (nj,) receives S ce.
+    """
+    a, b, qm, dqm = tracking_terms(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign, extra)
+    off = qs.shape[0] - a.shape[0]
+    for i in range(a.shape[0]):
+        sje[i, 0] = a[i, 0]
+        sje[i, 1] = a[i, 1]
+        sce[i] = b[i]
+        qs[off + i] = qm[i]
+        vs[off + i] = dqm[i]
+
+
+@njit(cache=True)
+def reference_into(coefficients, p1, p2, q, dq, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign, extra, qs, vs, sje, sce):
+    """The family (12) at the mid-interval p (``reference.family.family_eval``), then ``tracking_into``.
+
+    One compiled call instead of two for a ``Family`` of coefficients ``coefficients``; the
+    numbers are those of ``Family.evaluate`` followed by ``tracking_into``.
+
+    Args:
+        coefficients: the family's a[i, k, j] (5, 5, 5).
+        p1: mid-interval step length [m].
+        p2: mid-interval virtual time [s].
+        q: joint angles q1 (5,) [rad] at the start of the interval.
+        dq: joint velocities (5,) [rad/s] at the start of the interval.
+        dpm0: mid-interval p1_dot [m/s].
+        dpm1: mid-interval p2_dot [-].
+        ddp0: last tick's p1_ddot [m/s^2], for the predicted state.
+        ddp1: last tick's p2_ddot [1/s], for the predicted state.
+        h: half the hold interval [s].
+        kp: stiffness K of (14) [1/s^2].
+        kd: damping Lambda of (14) [1/s].
+        sign: (5,) signs from q1 to the stance model's joint coordinates.
+        extra: (e, 5) rows of the stance model's further joints in the signed five.
+        qs: receives S q_mid in its last nj entries [rad].
+        vs: receives S dq_mid in its last nj entries [rad/s].
+        sje: (nj, 2) receives S Je.
+        sce: (nj,) receives S ce.
+    """
+    qd, J, n = family_eval(coefficients, p1, p2, dpm0, dpm1)
+    tracking_into(q, dq, qd, J, n, dpm0, dpm1, ddp0, ddp1, h, kp, kd, sign, extra, qs, vs, sje, sce)
+
+
+@njit(cache=True)
+def command_into(WJ, base, ddp0, ddp1, sign, commanded, u):
+    """``command`` written into ``commanded`` (nv,) and ``u`` (nv - 3,) (see there)."""
+    nv = base.shape[0]
+    for r in range(nv):
+        commanded[r] = base[r] + WJ[r, 0] * ddp0 + WJ[r, 1] * ddp1
+    for i in range(nv - 3):
+        u[i] = sign[i] * commanded[3 + i]
+
+
+@njit(cache=True)
+def tick_rows(M, rnea0, sje, sce, G, g, free0, free1, x0, x1, barrier, WJ, base, C, d, x_ref, sign, commanded, u):
+    """(7)-(8) as affine maps of p_ddot, the rows (15) of the QP (17), its exact skip, the command at x_ref.
+
+    ``affine_wrench_torque``, then ``qp_rows`` and the barrier rows into C, d, then whether
+    the regulation x_ref satisfies every row (then it is the QP's solution: the projection of
+    a feasible point is the point), then ``command`` at p_ddot = (x0, x1), or (0, 0) when no
+    entry is free.
+
+    Args:
+        M: the stance model's mass matrix from crba (upper triangle filled).
+        rnea0: rnea(q, dq, 0).
+        sje: S Je (nj, 2).
+        sce: S ce (nj,).
+        G: the rows (9)-(10) with the QP's margin, acting on [lambda; u'].
+        g: their bounds.
+        free0: the first free p_ddot entry (0 or 1), < 0 for none (strategy 'none').
+        free1: the second free entry, < 0 for one.
+        x0: the regulation's p1_ddot (16) [m/s^2] (held when p1 is not free).
+        x1: the regulation's p2_ddot (16) [1/s] (held when p2 is not free).
+        barrier: (p1 [m], p1_dot [m/s], p2_dot [-], lo [m], hi [m], rate [1/s], min_pace [-]):
+            the second-order barrier keeping p1 in its domain (rows when p1 is free) and the
+            smallest pace (a row when p2 is free).
+        WJ: (nv, 2) receives d[lambda; u']/dp_ddot.
+        base: (nv,) receives [lambda; u'] at p_ddot = 0.
+        C: (m + extra, n free) receives the rows.
+        d: receives their right-hand sides.
+        x_ref: (n free,) receives the regulation of the free entries.
+        sign: signs from the stance model's joint torques to the URDF's.
+        commanded: (nv,) receives the commanded [lambda; u'] at the regulation.
+        u: (nv - 3,) receives the torques [N m] there.
+
+    Returns:
+        Whether x_ref satisfies every row.
+    """
+    a, b = affine_wrench_torque(M, rnea0, sje, sce)
+    WJ[:, :] = a
+    base[:] = b
+    feasible = True
+    if free0 >= 0:
+        xr = (x0, x1)
+        if free1 < 0:
+            qp_rows(G, g, WJ, base, free0, -1, xr[1 - free0], C, d)
+            x_ref[0] = xr[free0]
+        else:
+            qp_rows(G, g, WJ, base, 0, 1, 0.0, C, d)
+            x_ref[0], x_ref[1] = x0, x1
+        row = G.shape[0]
+        p1, dp1, dp2, lo, hi, k, min_pace = barrier[0], barrier[1], barrier[2], barrier[3], barrier[4], \
+            barrier[5], barrier[6]
+        if free0 == 0:
+            # Second-order barrier: p1 approaches a domain edge at most critically damped.
+            damping = 2.0 * k * dp1
+            C[row, 0], d[row] = 1.0, k * k * (hi - p1) - damping
+            C[row + 1, 0], d[row + 1] = -1.0, -(k * k * (lo - p1) - damping)
+            for c in range(1, C.shape[1]):
+                C[row, c] = C[row + 1, c] = 0.0
+            row += 2
+        if free0 == 1 or free1 == 1:
+            j = 0 if free0 == 1 else 1
+            for c in range(C.shape[1]):
+                C[row, c] = 0.0
+            C[row, j], d[row] = -1.0, -k * (min_pace - dp2)
+        for r in range(C.shape[0]):
+            s = 0.0
+            for c in range(C.shape[1]):
+                s += C[r, c] * x_ref[c]
+            if not s <= d[r]:
+                feasible = False
+        command_into(WJ, base, x0, x1, sign, commanded, u)
+    else:
+        command_into(WJ, base, 0.0, 0.0, sign, commanded, u)
+    return feasible
