@@ -310,13 +310,17 @@ class SimConfig(Section):
         dt: Integration step and control period [s] (1 kHz).
         hip_min_height: Below this hip height [m] the robot has fallen.
         touchdown_rise: The swing foot must rise this much [m] before a touchdown counts.
-        event_tol: Touchdown times are located to this accuracy [s].
+        event_tol: Touchdown times are located to this accuracy [s]. 1e-12 s, not coarser: the
+            Illinois iteration's last bracket ends on either side of the tolerance depending
+            on round-off, and at 1e-9 s that moved the state after an impact by ~1e-9 rad,
+            which made two implementations of the same plant (Pinocchio, compiled) disagree
+            in the 4th digit of steady walking's tracking error; at 1e-12 s they agree to 7.
     """
 
     dt: float = setting(1e-3, "s", gt=0.0)
     hip_min_height: float = setting(0.5, "m", ge=0.0)
     touchdown_rise: float = setting(0.01, "m", ge=0.0)
-    event_tol: float = setting(1e-9, "s", gt=0.0)
+    event_tol: float = setting(1e-12, "s", gt=0.0)
 
 
 @dataclass(frozen=True)
