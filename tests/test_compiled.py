@@ -7,12 +7,13 @@ swing ankle slaved). Whole runs then go through ``RigidPlant(compiled=True)`` an
 Pinocchio reference path ``RigidPlant(compiled=False)``.
 
 Tolerances on whole runs: the two paths differ by ~1e-15 per operation, and each touchdown
-is located to ``SimConfig.event_tol`` = 1e-9 s by an Illinois iteration whose last bracket
-can end on either side of that tolerance; a 1e-9 s shift of a touchdown moves the post-impact
-state by (joint rates ~3 rad/s) x 1e-9 s ~ 3e-9 rad and the rates by (accelerations ~30 rad/s^2)
-x 1e-9 s ~ 3e-8 rad/s, which the walk carries on. The bounds below are 30x those, 1e-7 rad and
-1e-6 rad/s, touchdown times within 10 event_tol; torques and wrenches, whose accelerations
-reach 1e3 rad/s^2, within 1e-3 N or N m (2.5e-6 of the robot's weight).
+is located to ``SimConfig.event_tol`` = 1e-12 s by an Illinois iteration whose last bracket
+can end on either side of that tolerance; a shift of a touchdown by 1e-9 s (the former
+tolerance) moves the post-impact state by (joint rates ~3 rad/s) x 1e-9 s ~ 3e-9 rad and the
+rates by (accelerations ~30 rad/s^2) x 1e-9 s ~ 3e-8 rad/s, which the walk carries on. The
+bounds below are 30x those, 1e-7 rad and 1e-6 rad/s, touchdown times within 10 event_tol;
+torques and wrenches, whose accelerations reach 1e3 rad/s^2, within 1e-3 N or N m (2.5e-6
+of the robot's weight).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import pinocchio as pin
 import pytest
 
 from planar_biped.config import DEFAULT
+from planar_biped.control import QPStatus
 from planar_biped.errors import StateError
 from planar_biped.experiments import load_setup, push_run, steady_walk
 from planar_biped.model import SIDES, Biped
@@ -66,6 +68,8 @@ def test_rnea_and_crba_are_pinocchios(robot, side, rng):
         M = pin.crba(stance.floating, data, q)
         M = np.triu(M) + np.triu(M, 1).T
         np.testing.assert_allclose(kernels.crba(q), M[3:, 3:], rtol=0, atol=KERNEL_TOL)
+        # The controller's affine maps (7)-(8) read the base's rows too.
+        np.testing.assert_allclose(kernels.crba_columns(q), M[:, 3:], rtol=0, atol=KERNEL_TOL)
 
 
 @pytest.mark.parametrize("side", SIDES)
@@ -177,3 +181,95 @@ def test_the_compiled_plant_is_deterministic_here_and_in_workers(name):
     with ProcessPoolExecutor(max_workers=2) as pool:
         there = list(pool.map(_walk_bytes, [name, name]))
     assert here[0] == here[1] == there[0] == there[1]
+
+
+def _controllers(biped, family, config, strategy):
+    from planar_biped.control import AdaptiveController
+
+    return [AdaptiveController(biped, family, strategy, config.control, config.sim.dt, compiled=c)
+            for c in (True, False)]
+
+
+@pytest.mark.parametrize("strategy", ["none", "p1", "p2", "both"])
+def test_the_compiled_tick_is_the_pinocchio_tick(robot, strategy, rng):
+    """The controller's one compiled call against its Pinocchio path (``pin.crba`` + ``pin.rnea``).
+
+    Tick by tick from the same p, p_dot, p_ddot and state: the same rows of (15) and skip
+    decisions, then the same p_ddot and torques whenever (17) is feasible (a relaxed QP's
+    least-violating point is not continuous in its rows: only its rows are compared).
+    """
+    _, biped, family, config = robot
+    statuses = set()
+    for k in range(30):
+        fast, ref = _controllers(biped, family, config, strategy)
+        assert fast.compiled and not ref.compiled
+        p = (family.p1_star + rng.normal(0.0, 0.01), rng.uniform(0.0, family.T_star))
+        dp, ddp, t0 = (rng.normal(0.0, 0.05), 1.0 + rng.normal(0.0, 0.05)), tuple(rng.normal(0.0, 1.0, 2)), 0.2
+        qd, J, _ = family.evaluate(p, dp)
+        scale = 0.0 if k < 10 else 0.1 if k < 20 else 1.0  # some far enough from the reference for (15) to bind
+        state = State(SIDES[k % 2], 0.0, qd + rng.normal(0.0, 0.02 * scale, 5), J @ dp + rng.normal(0.0, scale, 5))
+        t = t0 + (3e-4 if k % 3 == 0 else 1e-3)  # some ticks start mid-interval, as after an impact
+        for c in (fast, ref):
+            c.reset(np.array(p), np.array(dp), t=t0)
+            c.ddp = np.array(ddp)
+        u_fast, u_ref = fast.torque(t, state), ref.torque(t, state)
+        info_fast, info_ref = fast.info(), ref.info()
+        assert info_fast.qp_status == info_ref.qp_status
+        statuses.add((int(info_fast.qp_status), fast.free != () and not fast.qp.pristine))
+        np.testing.assert_allclose(fast.p, ref.p, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(fast.dp, ref.dp, rtol=0, atol=1e-15)
+        if fast.free:
+            np.testing.assert_allclose(fast._C, ref._C, rtol=1e-12, atol=KERNEL_TOL)
+            np.testing.assert_allclose(fast._d, ref._d, rtol=1e-12, atol=KERNEL_TOL)
+            np.testing.assert_array_equal(fast._x_ref, ref._x_ref)
+            assert fast.qp.pristine == ref.qp.pristine  # the same skip decision
+        if info_fast.qp_status != QPStatus.RELAXED:
+            np.testing.assert_allclose(fast.ddp, ref.ddp, rtol=0, atol=1e-7)
+            np.testing.assert_allclose(u_fast, u_ref, rtol=0, atol=1e-5)
+            np.testing.assert_allclose(info_fast.commanded, info_ref.commanded, rtol=0, atol=1e-5)
+    if strategy != "none":  # skipped, solved by ProxSuite, relaxed: every branch was taken
+        assert statuses == {(QPStatus.SOLVED, False), (QPStatus.SOLVED, True), (QPStatus.RELAXED, True)}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("strategy", ["none", "both"])
+def test_a_push_through_the_compiled_controller_is_the_pinocchio_controllers(robot, strategy):
+    """Whole pushes (biped7 600 N, G1 300 N) with each controller path on the Pinocchio plant: same run."""
+    name, biped, family, config = robot
+    force = (600.0 if name == "biped7" else 300.0) if strategy == "both" else 50.0
+
+    def factory(compiled):
+        def build(biped, family, strategy, config):
+            from planar_biped.control import AdaptiveController
+
+            return AdaptiveController(biped, family, strategy, config.control, config.sim.dt, compiled=compiled)
+        return build
+
+    runs = [push_run(force, strategy, config=config, biped=biped, family=family, controller_factory=factory(c),
+                     plant=RigidPlant(biped, config.sim, compiled=False)) for c in (True, False)]
+    assert runs[0].recovered == runs[1].recovered
+    compare_logs(runs[0].log, runs[1].log)
+    np.testing.assert_array_equal(runs[0].log.controller["qp_status"], runs[1].log.controller["qp_status"])
+
+
+@pytest.mark.slow
+def test_steady_walking_prints_the_same_tracking_error_on_every_path():
+    """20 steps under 'both': 2.9438e-06 rad whichever of the controller and the plant is compiled.
+
+    With touchdowns located to ``SimConfig.event_tol`` = 1e-12 s the paths differ by ~1e-12 rad;
+    the former 1e-9 s left ~1.5e-9 rad of touchdown-location noise in this number's 4th digit
+    (2.9454e-06 on the Pinocchio path, 2.9467e-06 on the compiled one).
+    """
+    biped, family = load_setup()
+    config = DEFAULT
+    printed = set()
+    for controller_compiled, plant_compiled in ((True, True), (False, False), (True, False), (False, True)):
+        from planar_biped.control import AdaptiveController
+
+        def build(biped, family, strategy, config, c=controller_compiled):
+            return AdaptiveController(biped, family, strategy, config.control, config.sim.dt, compiled=c)
+
+        walk = steady_walk(20, "both", config=config, biped=biped, family=family, controller_factory=build,
+                           plant=RigidPlant(biped, config.sim, compiled=plant_compiled))
+        printed.add(f"{walk.tracking_error:.4e}")
+    assert printed == {"2.9438e-06"}

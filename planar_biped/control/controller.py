@@ -15,6 +15,11 @@ swing foot flat, is part of (13): the QP bounds it with the others, ``TickInfo.c
 reports it, and ``torque`` returns the five torques of q1 only, since the plant produces
 the swing ankle's through its foot-flat constraint (``sim.plant``).
 
+Steps 1-4 up to the QP are one compiled call (``tracking.tick``, the stance model's crba and
+rnea from ``model.compiled``); ``compiled=False`` takes the reference path through
+``pin.crba`` and ``pin.rnea``, which the tests compare it with. When the regulation (16)
+satisfies every row of (15) it is the QP's exact solution and ProxSuite is not called.
+
 The QP is built once per controller and updated and warm-started every tick
 (``qp.AccelerationQP``). When it is infeasible the controller takes the least-violating
 p_ddot of a slack QP (also built once), flags the tick and carries on.
@@ -37,10 +42,12 @@ import pinocchio as pin
 from ..config import DEFAULT, ControlConfig
 from ..errors import ParameterError
 from ..model.biped import Biped
+from ..model.compiled import CompiledStance
 from ..model.coordinates import NQ1, SIDES, STANCE_SIGN
 from ..model.state import State
 from ..reference.family import Family
 from ..reference.protocol import ReferenceFamily
+from . import tracking
 from .qp import AccelerationQP, QPStatus
 from .tracking import command_into, reference_into, tick_rows, tracking_into
 
@@ -90,6 +97,11 @@ class AdaptiveController:
         strategy: 'none' (p_ddot = 0, pure tracking), 'p1', 'p2' or 'both'.
         config: gains and margins.
         dt: control period [s], to know the length of the hold interval.
+        compiled: with the built-in ``Family``, make a tick one compiled call up to the QP
+            (``tracking.tick``: the stance model's crba and rnea from its compiled kernels)
+            instead of the Pinocchio path (``pin.crba``, ``pin.rnea`` and the compiled
+            algebra around them); the two agree to round-off. Any other family takes the
+            Pinocchio path.
 
     Attributes:
         p, dp, ddp: the family parameters (p1 [m], p2 [s]), their rates and accelerations.
@@ -99,7 +111,7 @@ class AdaptiveController:
     """
 
     def __init__(self, biped: Biped, family: ReferenceFamily, strategy: str = "both",
-                 config: ControlConfig = DEFAULT.control, dt: float = DEFAULT.sim.dt):
+                 config: ControlConfig = DEFAULT.control, dt: float = DEFAULT.sim.dt, compiled: bool = True):
         self.biped = biped
         self.family = family
         self.strategy = check_strategy(strategy)
@@ -145,6 +157,28 @@ class AdaptiveController:
         # The built-in family is evaluated inside the compiled call (the same numbers as
         # ``Family.evaluate``); any other ReferenceFamily through its own ``evaluate``.
         self._coefficients = family.coefficients if type(family) is Family else None
+        # The parameter state p, p_dot, p_ddot, t, p1_ref (``tracking.P1`` ...) lives in one
+        # array that the compiled calls advance in place; the properties below show it.
+        self._pv = np.zeros(tracking.N_PV)
+        self._cfg = np.zeros(tracking.N_CFG)
+        self._cfg[[tracking.KP, tracking.KD, tracking.LO, tracking.HI, tracking.RATE, tracking.MIN_PACE,
+                   tracking.K1, tracking.K2, tracking.K3, tracking.DT, tracking.MIDPOINT]] = (
+            self.kp, self.kd, *config.p1_domain, config.domain_rate, config.min_pace, config.k1, config.k2,
+            config.k3, dt, float(config.zoh_midpoint))
+        self._ints = np.array([self._models["left"].nv - stance.nj, *self._free_codes], dtype=np.int64)
+        self.compiled = compiled and self._coefficients is not None
+        if self.compiled:
+            self._kernels = {s: CompiledStance(biped.stance[s]) for s in SIDES}
+            nv = self._models["left"].nv
+            *offsets, size = tracking.work_layout(nv, n_rows, len(self.free))
+            self._work = np.zeros(size)
+            o_M, o_rnea, o_qs, o_vs, o_zero, o_WJ, o_base, o_C, o_d, o_x = offsets
+            # Views on the work array that the compiled tick fills (ProxSuite reads them).
+            self._WJ = self._work[o_WJ:o_base].reshape(nv, 2)
+            self._base = self._work[o_base:o_C]
+            self._C = self._work[o_C:o_d].reshape(n_rows, len(self.free))
+            self._d = self._work[o_d:o_x]
+            self._x_ref = self._work[o_x:size]
         self.p1_ref = family.p1_star
         self.qp_recorder: list | None = None
         self.reset()
@@ -155,56 +189,66 @@ class AdaptiveController:
         self.p = (self.family.p1_star, 0.0) if p is None else p
         self.dp = (0.0, 1.0) if dp is None else dp
         self.ddp = (0.0, 0.0)
-        self._t_last = t
-        self._info = TickInfo((self._p1, self._p2), (self._dp1, self._dp2), (0.0, 0.0), QPStatus.NONE,
+        self._pv[tracking.T_LAST] = t
+        pv = self._pv
+        self._info = TickInfo((float(pv[tracking.P1]), float(pv[tracking.P2])),
+                              (float(pv[tracking.DP1]), float(pv[tracking.DP2])), (0.0, 0.0), QPStatus.NONE,
                               np.zeros(self._nj + 3))
 
     def snapshot(self) -> tuple:
         """The controller's state, for ``sim.loop.run_until`` (the QP's included, ``AccelerationQP.snapshot``)."""
-        return (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-                self._info, None if self.qp is None else self.qp.snapshot())
+        return (self._pv.copy(), self._info, None if self.qp is None else self.qp.snapshot())
 
     def restore(self, snapshot: tuple) -> None:
         """Continue from a ``snapshot()`` of a controller built with the same arguments."""
-        (self._p1, self._p2, self._dp1, self._dp2, self._ddp1, self._ddp2, self._t_last, self.p1_ref,
-         self._info, qp) = snapshot
+        pv, self._info, qp = snapshot
+        self._pv[:] = pv
         if self.qp is not None:
             self.qp.restore(qp)
 
     @property
     def t(self) -> float:
         """The time p was last advanced to [s]."""
-        return self._t_last
+        return float(self._pv[tracking.T_LAST])
 
-    # p, dp and ddp are kept as Python floats (scalar arithmetic is ~20x cheaper than on
-    # 2-element arrays) and shown as read-only arrays, so that ``ctrl.p[0] = x`` fails
-    # loudly instead of changing a copy; assign a whole vector or use ``set_p1``.
+    @property
+    def p1_ref(self) -> float:
+        """The step-length reference of (16) [m] (``set_reference`` checks it)."""
+        return float(self._pv[tracking.P1_REF])
+
+    @p1_ref.setter
+    def p1_ref(self, value: float) -> None:
+        self._pv[tracking.P1_REF] = value
+
+    # p, dp and ddp live in the parameter state array (``tracking.P1`` ...) and are shown as
+    # read-only copies, so that ``ctrl.p[0] = x`` fails loudly instead of changing a copy;
+    # assign a whole vector or use ``set_p1``.
     @property
     def p(self) -> np.ndarray:
         """(p1 [m], p2 [s]), read-only."""
-        return _frozen(self._p1, self._p2)
+        return _frozen(self._pv[tracking.P1:tracking.P2 + 1])
 
     @p.setter
     def p(self, value: object) -> None:
-        self._p1, self._p2 = (float(x) for x in value)  # type: ignore[attr-defined]
+        self._pv[tracking.P1], self._pv[tracking.P2] = (float(x) for x in value)  # type: ignore[attr-defined]
 
     @property
     def dp(self) -> np.ndarray:
         """(p1_dot [m/s], p2_dot [-]), read-only."""
-        return _frozen(self._dp1, self._dp2)
+        return _frozen(self._pv[tracking.DP1:tracking.DP2 + 1])
 
     @dp.setter
     def dp(self, value: object) -> None:
-        self._dp1, self._dp2 = (float(x) for x in value)  # type: ignore[attr-defined]
+        self._pv[tracking.DP1], self._pv[tracking.DP2] = (float(x) for x in value)  # type: ignore[attr-defined]
 
     @property
     def ddp(self) -> np.ndarray:
         """(p1_ddot [m/s^2], p2_ddot [1/s]) chosen at the last tick, read-only."""
-        return _frozen(self._ddp1, self._ddp2)
+        return _frozen(self._pv[tracking.DDP1:tracking.DDP2 + 1])
 
     @ddp.setter
     def ddp(self, value: object) -> None:
-        self._ddp1, self._ddp2 = (float(x) for x in value)  # type: ignore[attr-defined]
+        self._pv[tracking.DDP1], self._pv[tracking.DDP2] = (float(x) for x in value)  # type: ignore[attr-defined]
 
     def _in_domain(self, name: str, p1: float) -> float:
         lo, hi = self.config.p1_domain
@@ -214,7 +258,7 @@ class AdaptiveController:
 
     def set_p1(self, p1: float) -> None:
         """Switch the step length p1 itself at once (the paper's instantaneous switch, 5.2)."""
-        self._p1 = self._in_domain("p1", p1)
+        self._pv[tracking.P1] = self._in_domain("p1", p1)
 
     def set_reference(self, p1_ref: float) -> None:
         """Move the step-length reference of (16), e.g. to avoid a hole (section 5.2)."""
@@ -222,36 +266,59 @@ class AdaptiveController:
 
     def regulation(self) -> tuple[float, float]:
         """The PD regulation (16) of the walking parameters towards (p1_ref, p2_dot = 1)."""
-        c = self.config
-        return (-c.k1 * (self._p1 - self.p1_ref) - c.k2 * self._dp1, -c.k3 * (self._dp2 - 1.0))
+        c, pv = self.config, self._pv
+        p1, dp1, dp2, p1_ref = float(pv[tracking.P1]), float(pv[tracking.DP1]), float(pv[tracking.DP2]), \
+            float(pv[tracking.P1_REF])
+        return (-c.k1 * (p1 - p1_ref) - c.k2 * dp1, -c.k3 * (dp2 - 1.0))
 
     def on_impact(self, t: float, state: State) -> None:
         """A touchdown at ``t`` [s]: a new step starts, its virtual time p2 restarts at 0."""
-        self._advance(t)
-        self._p2 = 0.0
-
-    def _advance(self, t: float) -> None:
-        """Integrate p with the p_ddot held since the last call (exact for constant p_ddot)."""
-        h = t - self._t_last
-        if h > 0.0:
-            hh = 0.5 * h * h
-            self._p1 += h * self._dp1 + hh * self._ddp1
-            self._p2 += h * self._dp2 + hh * self._ddp2
-            self._dp1 += h * self._ddp1
-            self._dp2 += h * self._ddp2
-            self._t_last = t
-        lo, hi = self.config.p1_domain
-        if not lo <= self._p1 <= hi:
-            self._p1 = min(max(self._p1, lo), hi)
+        tracking.advance(self._pv, self._cfg, t)
+        self._pv[tracking.P2] = 0.0
 
     # -- one tick -------------------------------------------------------------------------
     def torque(self, t: float, state: State) -> np.ndarray:
         """Torques u [N m] of q1's five joints for the hold interval starting at ``t`` [s] (13)."""
-        self._advance(t)
+        if not self.compiled:
+            return self._torque_pinocchio(t, state)
+        k = self._kernels[state.side]
+        pv = self._pv
+        feasible, commanded, u = tracking.tick(k.tree, k.geometry, k.consts, k.ws, self._coefficients, self._G,
+                                               self._g, self._joint_sign, self._extra, self._cfg, self._ints, pv,
+                                               self._work, t, state.q1, state.dq1)
+        p1, p2, dp1, dp2, ddp1, ddp2 = pv[:tracking.T_LAST].tolist()
+        if self.qp is None:  # 'none': pure tracking of the fixed trajectory
+            status = QPStatus.NONE
+        else:
+            if self.qp_recorder is not None:
+                self.qp_recorder.append((self._x_ref.copy(), self._C.copy(), self._d.copy()))
+            if feasible:
+                # (17)'s exact skip: the regulation satisfies every row, so it is the solution.
+                self.qp.skipped()
+                status = QPStatus.SOLVED
+            else:
+                ddp1, ddp2, status = self._proxsuite(float(pv[tracking.X0]), float(pv[tracking.X1]))
+                pv[tracking.DDP1], pv[tracking.DDP2] = ddp1, ddp2
+                command_into(self._WJ, self._base, ddp1, ddp2, self._joint_sign, commanded, u)
+        self._info = TickInfo((p1, p2), (dp1, dp2), (ddp1, ddp2), status, commanded)
+        return u if self._nj == NQ1 else u[:NQ1]
+
+    def _proxsuite(self, x0: float, x1: float) -> tuple[float, float, QPStatus]:
+        """(17) through ProxSuite on this tick's rows, when the regulation (x0, x1) violates one."""
+        assert self.qp is not None
+        result = self.qp.solve_proxsuite(self._x_ref, self._C, self._d)
+        ddp = [x0, x1]
+        for j, i in enumerate(self.free):
+            ddp[i] = float(result.x[j])
+        return ddp[0], ddp[1], result.status
+
+    def _torque_pinocchio(self, t: float, state: State) -> np.ndarray:
+        """``torque`` through ``pin.crba`` and ``pin.rnea`` (the reference the compiled tick is tested against)."""
+        pv = self._pv
+        tracking.advance(pv, self._cfg, t)
         q, dq = state.q1, state.dq1
         side = state.side
-        p1, p2, dp1, dp2 = self._p1, self._p2, self._dp1, self._dp2
-        ddp1, ddp2 = self._ddp1, self._ddp2
+        p1, p2, dp1, dp2, ddp1, ddp2 = pv[:tracking.T_LAST].tolist()
         # The law is evaluated at the middle of the hold interval (module docstring).
         h = 0.0
         if self._midpoint:
@@ -281,7 +348,7 @@ class AdaptiveController:
         rnea0 = pin.rnea(model, data, qs, vs, self._zero)
         x0, x1 = self.regulation()
         b = self._barrier
-        b[0], b[1], b[2] = self._p1, self._dp1, self._dp2
+        b[0], b[1], b[2] = p1, dp1, dp2
         free0, free1 = self._free_codes
         commanded, u = np.empty(self._nj + 3), np.empty(self._nj)
         feasible = tick_rows(M, rnea0, self._sje, self._sce, self._G, self._g, free0, free1, x0, x1, b, self._WJ,
@@ -298,13 +365,9 @@ class AdaptiveController:
                 self.qp.skipped()
                 ddp1, ddp2, status = x0, x1, QPStatus.SOLVED
             else:
-                result = self.qp.solve_proxsuite(self._x_ref, self._C, self._d)
-                ddp = [x0, x1]
-                for j, i in enumerate(self.free):
-                    ddp[i] = float(result.x[j])
-                ddp1, ddp2, status = ddp[0], ddp[1], result.status
+                ddp1, ddp2, status = self._proxsuite(x0, x1)
                 command_into(self._WJ, self._base, ddp1, ddp2, self._joint_sign, commanded, u)
-        self._ddp1, self._ddp2 = ddp1, ddp2
+        pv[tracking.DDP1], pv[tracking.DDP2] = ddp1, ddp2
         self._info = TickInfo((p1, p2), (dp1, dp2), (ddp1, ddp2), status, commanded)
         return u if self._nj == NQ1 else u[:NQ1]
 
@@ -313,7 +376,7 @@ class AdaptiveController:
         return self._info
 
 
-def _frozen(a: float, b: float) -> np.ndarray:
-    out = np.array((a, b))
+def _frozen(values: np.ndarray) -> np.ndarray:
+    out = values.copy()
     out.flags.writeable = False
     return out

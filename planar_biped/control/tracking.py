@@ -6,10 +6,14 @@ the arithmetic, so this glue between the Pinocchio and ProxSuite calls is compil
 numba. Nothing here models the dynamics: M, N, G come from Pinocchio; these functions only
 combine them. ``f.py_func`` is the uncompiled Python version of each (the tests check both).
 
-A tick makes two compiled calls around Pinocchio's crba and rnea: ``reference_into`` (the
-family (12) and the law (14), into the tick's buffers) and ``tick_rows`` (the affine maps,
-the rows of (15), the exact skip of (17) and the command at the regulation); a third,
-``command``, only when ProxSuite had to move p_ddot.
+On the Pinocchio path a tick makes two compiled calls around Pinocchio's crba and rnea:
+``reference_into`` (the family (12) and the law (14), into the tick's buffers) and
+``tick_rows`` (the affine maps, the rows of (15), the exact skip of (17) and the command at
+the regulation). The default path is one call, ``tick``, which does the same with the stance
+model's crba and rnea from ``model.compiled`` (generated from its Pinocchio tree, tested equal
+to ``pin.crba``/``pin.rnea``): each call from Python costs about a microsecond plus ~0.2 us
+per argument before any arithmetic, more than these few hundred flops. In both, a third call,
+``command_into``, only when ProxSuite had to move p_ddot.
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..model.coordinates import NQ1
+from ..model.compiled import crba_columns, frames, rnea
+from ..model.coordinates import NQ1, STANCE_SIGN
 from ..reference.family import family_eval
 
 
@@ -318,3 +323,135 @@ def tick_rows(M, rnea0, sje, sce, G, g, free0, free1, x0, x1, barrier, WJ, base,
     else:
         command_into(WJ, base, 0.0, 0.0, sign, commanded, u)
     return feasible
+
+
+# -- the whole tick in one call ------------------------------------------------------------
+# Entries of the controller's parameter state ``pv``: p, its rates and accelerations, the time
+# p was last advanced to, the reference of (16), then this tick's regulation (16).
+P1, P2, DP1, DP2, DDP1, DDP2, T_LAST, P1_REF, X0, X1, N_PV = range(11)
+# Entries of the controller's constants ``cfg``: the gains of (14) and (16), the domain and
+# pace barriers, the control period and whether the law is evaluated at mid-interval.
+KP, KD, LO, HI, RATE, MIN_PACE, K1, K2, K3, DT, MIDPOINT, N_CFG = range(12)
+# Entries of the integer constants ``ints``: the stance model's base coordinates, the free
+# p_ddot entries (-1: none), as ``tick_rows`` takes them.
+NB, FREE0, FREE1, N_INTS = range(4)
+
+
+@njit(cache=True)
+def advance(pv, cfg, t):
+    """``AdaptiveController``'s p integrated to ``t`` [s] with the p_ddot held since (exact for constant p_ddot).
+
+    Then p1 clamped into its domain (only a relaxed QP lets it run into the edge).
+    """
+    h = t - pv[T_LAST]
+    if h > 0.0:
+        hh = 0.5 * h * h
+        pv[P1] += h * pv[DP1] + hh * pv[DDP1]
+        pv[P2] += h * pv[DP2] + hh * pv[DDP2]
+        pv[DP1] += h * pv[DDP1]
+        pv[DP2] += h * pv[DDP2]
+        pv[T_LAST] = t
+    lo, hi = cfg[LO], cfg[HI]
+    if not lo <= pv[P1] <= hi:
+        pv[P1] = min(max(pv[P1], lo), hi)
+
+
+@njit(cache=True)
+def work_layout(nv, rows, cols):
+    """Offsets into the tick's work array: M, rnea0, qs, vs, zero, WJ, base, C, d, x_ref, then its length."""
+    o_M = 0
+    o_rnea = o_M + nv * nv
+    o_qs = o_rnea + nv
+    o_vs = o_qs + nv
+    o_zero = o_vs + nv
+    o_WJ = o_zero + nv
+    o_base = o_WJ + 2 * nv
+    o_C = o_base + nv
+    o_d = o_C + rows * cols
+    o_x = o_d + rows
+    return o_M, o_rnea, o_qs, o_vs, o_zero, o_WJ, o_base, o_C, o_d, o_x, o_x + max(cols, 1)
+
+
+@njit(cache=True)
+def tick(tree, geometry, consts, ws, coefficients, G, g, sign, extra, cfg, ints, pv, work, t, q, dq):
+    """One controller tick up to the QP, in one call: ``advance``, (12), (14), (7)-(8), (15), (16), the skip test.
+
+    What ``AdaptiveController.torque`` does on its Pinocchio path (``advance``, the mid-interval
+    p, ``reference_into``, ``pin.crba`` + ``pin.rnea``, ``regulation``, ``tick_rows``),
+    operation for operation, except that M and rnea(q, dq, 0) come from the stance model's
+    compiled kernels (``model.compiled``, generated from its Pinocchio tree and tested equal
+    to ``pin.crba``/``pin.rnea``): the same numbers to round-off.
+
+    Args:
+        tree: ``CompiledStance.tree`` of the stance side.
+        geometry: ``CompiledStance.geometry``.
+        consts: ``CompiledStance.consts``.
+        ws: ``CompiledStance.ws`` (overwritten).
+        coefficients: the family's a[i, k, j] (5, 5, 5).
+        G: the rows (9)-(10) with the QP's margin, acting on [lambda; u'].
+        g: their bounds.
+        sign: signs from the stance model's joint torques to the URDF's (nj,).
+        extra: (e, 5) rows of the stance model's further joints in the signed five.
+        cfg: the constants (``KP`` ... ``MIDPOINT``).
+        ints: ``NB``, ``FREE0``, ``FREE1``.
+        pv: the parameter state (``P1`` ... ``X1``), advanced to ``t``; receives the
+            regulation in ``X0``, ``X1`` and p_ddot at it in ``DDP1``, ``DDP2`` ((0, 0) when no
+            entry is free).
+        work: the work array (``work_layout``); receives WJ, base, C, d and x_ref there.
+        t: the tick's time [s].
+        q: joint angles q1 (5,) [rad].
+        dq: their rates (5,) [rad/s].
+
+    Returns:
+        (whether the regulation satisfies every row of (15), so that it is the QP's exact
+        solution; the commanded [lambda; u'] (nv,) and the torques u (nj,) [N m] at it).
+    """
+    advance(pv, cfg, t)
+    p1, p2, dp1, dp2, ddp1, ddp2 = pv[P1], pv[P2], pv[DP1], pv[DP2], pv[DDP1], pv[DDP2]
+    # The law at the middle of the hold interval (``controller`` module docstring).
+    h = 0.0
+    if cfg[MIDPOINT] != 0.0:
+        dt = cfg[DT]
+        h = 0.5 * ((np.floor(t / dt + 1e-9) + 1.0) * dt - t)
+    hh = 0.5 * h * h
+    dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
+    p1m = p1 + h * dp1 + hh * ddp1
+    lo, hi = cfg[LO], cfg[HI]
+    if not lo <= p1m <= hi:
+        p1m = min(max(p1m, lo), hi)
+    p2m = p2 + h * dp2 + hh * ddp2
+    nb, free0, free1 = ints[NB], ints[FREE0], ints[FREE1]
+    nv = G.shape[1]
+    rows, cols = G.shape[0], 0
+    if free0 >= 0:
+        cols = 1 if free1 < 0 else 2
+        rows += 2 * (free0 == 0) + (free0 == 1 or free1 == 1)
+    o_M, o_rnea, o_qs, o_vs, o_zero, o_WJ, o_base, o_C, o_d, o_x, _ = work_layout(nv, rows, cols)
+    M = work[o_M:o_rnea].reshape((nv, nv))
+    rnea0, qs, vs, zero = work[o_rnea:o_qs], work[o_qs:o_vs], work[o_vs:o_zero], work[o_zero:o_WJ]
+    WJ, base = work[o_WJ:o_base].reshape((nv, 2)), work[o_base:o_C]
+    C, d, x_ref = work[o_C:o_d].reshape((rows, cols)), work[o_d:o_x], work[o_x:o_x + max(cols, 1)]
+    qd, J, n = family_eval(coefficients, p1m, p2m, dpm1, dpm2)
+    sje, sce, qm, dqm = tracking_terms(q, dq, qd, J, n, dpm1, dpm2, ddp1, ddp2, h, cfg[KP], cfg[KD], STANCE_SIGN,
+                                      extra)
+    for i in range(nv):
+        qs[i] = vs[i] = zero[i] = 0.0
+    for i in range(qm.shape[0]):
+        qs[nb + i] = qm[i]
+        vs[nb + i] = dqm[i]
+    frames(tree, geometry, qs, ws)
+    crba_columns(tree, geometry, nb, ws, M)
+    rnea(tree, geometry, consts, ws, vs, zero, rnea0)
+    # (16)
+    x0 = -cfg[K1] * (p1 - pv[P1_REF]) - cfg[K2] * dp1
+    x1 = -cfg[K3] * (dp2 - 1.0)
+    pv[X0], pv[X1] = x0, x1
+    barrier = np.array([p1, dp1, dp2, lo, hi, cfg[RATE], cfg[MIN_PACE]])
+    commanded, u = np.empty(nv), np.empty(nv - nb)
+    feasible = tick_rows(M, rnea0, sje, sce, G, g, free0, free1, x0, x1, barrier, WJ, base, C, d, x_ref, sign,
+                         commanded, u)
+    if free0 >= 0:
+        pv[DDP1], pv[DDP2] = x0, x1
+    else:
+        pv[DDP1], pv[DDP2] = 0.0, 0.0
+    return feasible, commanded, u

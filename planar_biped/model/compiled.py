@@ -121,6 +121,13 @@ class CompiledStance:
         crba_joints(self.tree, self.geometry, self.nb, self.ws, M)
         return M
 
+    def crba_columns(self, q: np.ndarray) -> np.ndarray:
+        """The joints' columns of ``pin.crba`` on ``StanceModel.floating`` at q (nv, nj) [kg m^2]."""
+        self._frames(q)
+        M = np.zeros((self.nv, self.nv))
+        crba_columns(self.tree, self.geometry, self.nb, self.ws, M)
+        return M[:, self.nb:]
+
     def accelerations(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
                       push: np.ndarray | None = None) -> tuple[np.ndarray, float]:
         """``StanceModel.accelerations`` (signed q'_1..5, their rates, nj torques), a push (fx, fz) [N] added."""
@@ -234,7 +241,25 @@ def rnea(tree, geometry, consts, ws, v, a, tau):
 @njit(cache=True)
 def crba_joints(tree, geometry, nb, ws, M):
     """The joints' block M[nb:, nb:] of the mass matrix [kg m^2] (``pin.crba``, symmetric) into ``M``, at ``frames``."""
+    _crba(tree, geometry, nb, ws, M, False)
+
+
+@njit(cache=True)
+def crba_columns(tree, geometry, nb, ws, M):
+    """The joints' columns M[:, nb:] of the mass matrix (nv, nv) [kg m^2] into ``M``, at ``frames``.
+
+    The joints' block symmetric, the base's rows above it filled, as ``pin.crba`` fills its
+    upper triangle (the base's own block M[:nb, :nb] is left as it was: the controller's
+    affine maps (7)-(8) never read it, the base being at rest).
+    """
+    _crba(tree, geometry, nb, ws, M, True)
+
+
+@njit(cache=True)
+def _crba(tree, geometry, nb, ws, M, full):
+    """``crba_joints`` into ``M`` (nj, nj), or with ``full`` into the joints' columns of ``M`` (nv, nv)."""
     n = tree.shape[0]
+    off = 0 if full else nb
     # Composite inertias about the world's origin: mass, first moment (x, z), rotational inertia.
     for i in range(n):
         ws[i, _CM] = ws[i, _CMX] = ws[i, _CMZ] = ws[i, _CJ] = 0.0
@@ -268,9 +293,20 @@ def crba_joints(tree, geometry, nb, ws, M):
         j = i
         while j >= 0 and tree[j, _IV] >= nb:
             value = L - ws[j, _Z] * px + ws[j, _X] * pz
-            M[tree[i, _IV] - nb, tree[j, _IV] - nb] = value
-            M[tree[j, _IV] - nb, tree[i, _IV] - nb] = value
+            M[tree[i, _IV] - off, tree[j, _IV] - off] = value
+            M[tree[j, _IV] - off, tree[i, _IV] - off] = value
             j = tree[j, _PARENT]
+        if full:
+            # The base's rows of this joint's column: s_j . (I^c_i s_i) for the base's own
+            # elementary joints, ancestors of every joint.
+            while j >= 0:
+                if tree[j, _KIND] == RY:
+                    value = L - ws[j, _Z] * px + ws[j, _X] * pz
+                else:
+                    ex, ez = _axis(tree[j, _KIND], ws[j, _C], ws[j, _S])
+                    value = ex * px + ez * pz
+                M[tree[j, _IV], tree[i, _IV]] = value
+                j = tree[j, _PARENT]
 
 
 @njit(cache=True)
