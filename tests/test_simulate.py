@@ -165,3 +165,25 @@ def test_bad_input_is_rejected(biped):
         Push(force=float("inf"), start=0.0, duration=0.1)
     with pytest.raises(ParameterError):
         Simulator(biped, ConstantTorque()).run(State("left", 0.0, POSE, np.zeros(5)), -1.0)
+
+
+def test_unchecked_constructors_build_the_same_objects():
+    """``State.unchecked`` and ``PlantStep.unchecked`` (a plant's every tick) equal the dataclasses' own."""
+    import dataclasses
+
+    from planar_biped.sim.types import PlantStep
+
+    q, dq = np.arange(5.0), -np.arange(5.0)
+    state = State("right", 0.3, q, dq)
+    fast = State.unchecked("right", 0.3, q, dq)
+    assert type(fast) is State and fast.side == "right" and fast.x_sole == 0.3 and fast.q1 is q and fast.dq1 is dq
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fast.side = "left"  # type: ignore[misc]
+    wrench, push = np.array([1.0, 2.0, 3.0]), np.zeros(2)
+    for args in ((0.1, state, wrench, push), (0.1, state, wrench, push, None, (), 0.5)):
+        a, b = PlantStep(*args), PlantStep.unchecked(*args)
+        for f in dataclasses.fields(PlantStep):
+            assert getattr(a, f.name) is getattr(b, f.name) or getattr(a, f.name) == getattr(b, f.name) or (
+                np.isnan(getattr(a, f.name)) and np.isnan(getattr(b, f.name))), f.name
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            b.t = 0.0  # type: ignore[misc]

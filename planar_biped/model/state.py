@@ -37,8 +37,7 @@ class State:
     def unchecked(cls, side: str, x_sole: float, q1: np.ndarray, dq1: np.ndarray) -> State:
         """A state built without the checks, for a simulator whose own states are valid by construction."""
         state = object.__new__(cls)
-        object.__setattr__(state, "side", side)
-        object.__setattr__(state, "x_sole", x_sole)
-        object.__setattr__(state, "q1", q1)
-        object.__setattr__(state, "dq1", dq1)
+        # Straight into the instance's dict: a frozen dataclass's four __setattr__ detours
+        # cost more than a tick of the compiled simulator.
+        state.__dict__.update(side=side, x_sole=x_sole, q1=q1, dq1=dq1)
         return state

@@ -192,11 +192,14 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         log.add(t, current, u, step, None if info is None else info())
         if on_step is not None:
             on_step(t, u, step)
-        at.fallen = at.fallen or any(e.kind in FALL_KINDS for e in step.events)
+        events = step.events
+        if events:
+            at.fallen = at.fallen or any(e.kind in FALL_KINDS for e in events)
         current = step.state
         if step.touchdown is not None:
             log.events.append(_touchdown_event(step.touchdown))
-        log.events.extend(step.events)
+        if events:
+            log.events.extend(events)
         if step.touchdown is not None:
             at.touchdowns += 1
             controller.on_impact(step.t, current)

@@ -25,7 +25,9 @@ Two implementations of the same plant, chosen by ``RigidPlant(..., compiled=...)
 
 Both split intervals at push boundaries the same way, locate touchdowns with the same
 Illinois iteration and apply the same impact law; they differ by round-off only (about
-1e-15 per step, which a touchdown located to ``SimConfig.event_tol`` can turn into ~1e-9).
+1e-15 per step, which a touchdown located to ``SimConfig.event_tol`` = 1e-12 s keeps below
+~1e-11 rad; at 1e-9 s it became ~1e-9 rad, enough to move steady walking's tracking error in
+its 4th digit).
 
 The swing foot is held flat by an ideal holonomic constraint (its ankle angle is
 ``coordinates.swing_ankle_angle(q1)``). A massless foot needs no torque for it; a massive
@@ -133,6 +135,9 @@ class RigidPlant:
         self.t = 0.0
         # Each plant has its own kernels' workspaces (the kernels overwrite them).
         self._kernels = {s: CompiledStance(biped.stance[s]) for s in SIDES} if compiled else {}
+        # The kernels' model arguments, per side, in ``plant_step``'s order (one tuple, not seven lookups).
+        self._model_args = {s: (k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats)
+                            for s, k in self._kernels.items()}
         self._h = np.zeros(1)
 
     def reset(self, state: State, pushes: Sequence[Push] = ()) -> None:
@@ -185,12 +190,11 @@ class RigidPlant:
 
     def _step_compiled(self, u: np.ndarray, t_end: float) -> PlantStep:
         """``step`` on the compiled kernels: one call per interval, touchdowns aside."""
-        if not isinstance(u, np.ndarray) or u.dtype != np.float64:
+        if type(u) is not np.ndarray or u.dtype != np.float64:
             u = np.asarray(u, dtype=float)
         if u.shape != (NQ1,):
             raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
         t, q1, dq1 = self.t, self.q1, self.dq1
-        k = self._kernels[self.side]
         if self.pushes:
             hs, forces = self._pieces(t, t_end)
             push = push_at(self.pushes, t)
@@ -200,16 +204,18 @@ class RigidPlant:
             hs, forces, push0, push_vector = self._h, _NO_PUSHES, _NO_PUSH, _ZERO_PUSH
             hs[0] = t_end - t
         q_new, v_new, wrench = np.empty(NQ1), np.empty(NQ1), np.empty(3)
-        ankle, height, hip, knee, finite = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats,
-                                                      q1, dq1, u, hs, forces, push0, True, q_new, v_new, wrench)
+        ankle, height, hip, knee, finite = plant_step(*self._model_args[self.side], q1, dq1, u, hs, forces, push0,
+                                                      True, q_new, v_new, wrench)
         if not finite:
             raise StateError(f"the controller returned invalid torques {u!r} at t = {self.t:.6f} s")
         if height < 0.0 and self.peak >= self.config.touchdown_rise:
+            model = self._model_args[self.side]
+
             def motion(c: float) -> tuple[np.ndarray, np.ndarray, float]:
                 hs_c, forces_c = self._pieces(t, c)
                 q_c, v_c = np.empty(NQ1), np.empty(NQ1)
-                _, h_c, _, _, _ = plant_step(k.tree, k.geometry, k.meta, k.consts, k.ws, k.vecs, k.mats, q1, dq1, u,
-                                             hs_c, forces_c, _NO_PUSH, False, q_c, v_c, np.empty(3))
+                _, h_c, _, _, _ = plant_step(*model, q1, dq1, u, hs_c, forces_c, _NO_PUSH, False, q_c, v_c,
+                                             np.empty(3))
                 return q_c, v_c, h_c
 
             touchdown, events = self._touchdown(t, t_end, motion, lambda m: m[2], STANCE_SIGN * q1,
@@ -236,12 +242,12 @@ class RigidPlant:
         if height > self.peak:
             self.peak = height
         events: tuple[Event, ...] = ()
-        if not self.fallen:
+        if not self.fallen and (height < 0.0 or hip < self.config.hip_min_height or knee < 0.0):
             fall = self._fall_check(t_end, height, hip, knee)
             if fall is not None:
                 events, self.fallen = (fall,), True
-        return PlantStep(t_end, State.unchecked(self.side, self.x_sole, self.q1, self.dq1), wrench, push_vector,
-                         None, events, ankle)
+        return PlantStep.unchecked(t_end, State.unchecked(self.side, self.x_sole, self.q1, self.dq1), wrench,
+                                   push_vector, None, events, ankle)
 
     def _wrench(self, stance: StanceModel, q: np.ndarray, v: np.ndarray, a: np.ndarray,
                 push: np.ndarray | None) -> tuple[np.ndarray, float]:

@@ -156,6 +156,21 @@ class PlantStep:
     swing_ankle_torque: float = float("nan")
     plant: Mapping[str, Any] = field(default_factory=lambda: NO_MEASUREMENTS)
 
+    @classmethod
+    def unchecked(cls, t: float, state: State, wrench: np.ndarray, push: np.ndarray,
+                  touchdown: Touchdown | None = None, events: tuple[Event, ...] = (),
+                  swing_ankle_torque: float = float("nan"),
+                  plant: Mapping[str, Any] = NO_MEASUREMENTS) -> PlantStep:
+        """The same step, built without the frozen dataclass's ``__init__`` (for a plant's every tick).
+
+        A frozen dataclass sets each of its eight fields through ``object.__setattr__``,
+        which costs a built-in plant's tick more than its compiled dynamics.
+        """
+        step = object.__new__(cls)
+        step.__dict__.update(t=t, state=state, wrench=wrench, push=push, touchdown=touchdown, events=events,
+                             swing_ankle_torque=swing_ankle_torque, plant=plant)
+        return step
+
 
 @dataclass
 class SimLog:
