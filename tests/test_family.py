@@ -126,7 +126,7 @@ def test_family_for_another_robot_or_settings_is_refused(biped, family, tmp_path
 
 @pytest.mark.slow
 def test_regeneration_reproduces_the_committed_family(biped, family):
-    fresh = optimize_family(biped, DEFAULT.gait)
+    fresh = optimize_family(biped, DEFAULT.gait, workers=2)  # the two branches at once, as bench.py times it
     assert fresh.p1_star == pytest.approx(family.p1_star, abs=1e-7)
     for new, old in zip(fresh.gaits, family.gaits, strict=True):
         assert new.step_length == pytest.approx(old.step_length, abs=1e-7)

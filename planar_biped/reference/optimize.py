@@ -10,7 +10,8 @@ gaits.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
@@ -76,38 +77,67 @@ def optimize_fixed(biped: Biped, step_length: float, duration: float, config: Ga
     return opt.solve("fixed", step_length, starts, f"gait L = {step_length} m, T = {duration} s")
 
 
+def _branch(biped: Biped | tuple, config: GaitConfig, preferred: Gait, lengths: Sequence[float]) -> list[Gait]:
+    """The fixed-duration gaits of ``lengths`` in order, each seeded with the previous one (continuation).
+
+    ``biped`` may be ``(spec, contact)``, rebuilt here: a worker process's own robot.
+    """
+    if isinstance(biped, tuple):
+        biped = Biped(*biped)
+    optimiser = GaitOptimiser(biped, config)
+    seed, out = preferred, []
+    for L in lengths:
+        seed = optimize_fixed(biped, L, preferred.duration, config, init=seed, optimiser=optimiser)
+        out.append(seed)
+    return out
+
+
 def optimize_family(biped: Biped, config: GaitConfig = DEFAULT.gait,
-                    progress: Callable[[str], None] | None = None) -> Family:
+                    progress: Callable[[str], None] | None = None, workers: int = 1) -> Family:
     """Optimise the nine gaits of section 4.2 and fit the family (12) to them.
 
     The preferred gait comes first (free duration); the eight fixed-duration gaits are
     solved outward from p1*, each seeded with its neighbour's path (continuation) as well
-    as the symmetric default guess.
+    as the symmetric default guess. The two branches, above and below p1*, depend only on
+    the preferred gait: with ``workers`` > 1 they are solved at once in two processes, with
+    the same results (each solve is deterministic).
 
     Args:
         biped: the robot.
         config: the optimisation settings; ``config.step_lengths`` are the eight fixed-duration
             gaits' step lengths [m].
         progress: optional callable ``progress(label)`` called after each gait (e.g. a
-            tqdm bar's update).
+            tqdm bar's update), or each branch with ``workers`` > 1.
+        workers: processes for the two branches (1: both here, in turn).
 
     Raises:
         OptimisationError: a gait could not be optimised.
+        ParameterError: ``workers`` < 1.
     """
+    if not (isinstance(workers, int) and workers >= 1):
+        raise ParameterError(f"workers must be a positive integer, got {workers!r}")
     optimiser = GaitOptimiser(biped, config)
     preferred = optimize_preferred(biped, config, optimiser=optimiser)
     if progress:
         progress(f"preferred L = {preferred.step_length:.3f} m")
-    T = preferred.duration
     lengths = sorted(config.step_lengths)
     above = [L for L in lengths if L >= preferred.step_length]
     below = [L for L in reversed(lengths) if L < preferred.step_length]
     solved: dict[float, Gait] = {}
-    for branch in (above, below):
-        seed = preferred
-        for L in branch:
-            seed = optimize_fixed(biped, L, T, config, init=seed, optimiser=optimiser)
-            solved[L] = seed
-            if progress:
-                progress(f"L = {L:.3f} m")
+    if workers > 1 and above and below:
+        with ProcessPoolExecutor(max_workers=2) as pool:
+            futures = [pool.submit(_branch, (biped.spec, biped.contact), config, preferred, branch)
+                       for branch in (above, below)]
+            for branch, future in zip((above, below), futures, strict=True):
+                solved.update(zip(branch, future.result(), strict=True))
+                if progress:
+                    progress(f"L = {', '.join(f'{L:.3f}' for L in branch)} m")
+    else:
+        for branch in (above, below):
+            seed = preferred
+            for L in branch:
+                seed = optimize_fixed(biped, L, preferred.duration, config, init=seed, optimiser=optimiser)
+                solved[L] = seed
+                if progress:
+                    progress(f"L = {L:.3f} m")
     return build_family(biped, preferred, [solved[L] for L in lengths], config)
