@@ -33,7 +33,7 @@ _EXPORTS = {
     # configuration and errors
     "Config": "config", "ContactConfig": "config", "GaitConfig": "config", "ControlConfig": "config",
     "SimConfig": "config", "PushProtocol": "config", "MuJoCoConfig": "config", "PhysicalVerdict": "config",
-    "DEFAULT": "config",
+    "RandomPushes": "config", "DEFAULT": "config",
     "PlanarBipedError": "errors", "RobotModelError": "errors", "StateError": "errors",
     "ParameterError": "errors", "FamilyError": "errors", "OptimisationError": "errors",
     "ConfigError": "errors", "FamilySettingsError": "errors",
@@ -59,6 +59,7 @@ _EXPORTS = {
     "run_closed_loop": "experiments", "WalkResult": "experiments", "PushResult": "experiments",
     "HoleResult": "experiments", "MaxPush": "experiments", "PAPER_MAX_PUSH": "experiments",
     "VERDICTS": "experiments", "PLANTS": "experiments", "make_plant": "experiments",
+    "robustness_map": "experiments", "MapSettings": "experiments", "RobustnessMap": "experiments",
 }
 
 __all__ = [
@@ -84,6 +85,7 @@ __all__ = [
     "GaitOptimiser",
     "HoleResult",
     "ImpactResult",
+    "MapSettings",
     "MaxPush",
     "MuJoCoConfig",
     "MuJoCoPlant",
@@ -101,11 +103,13 @@ __all__ = [
     "Q1_NAMES",
     "QPResult",
     "QPStatus",
+    "RandomPushes",
     "ReducedDynamics",
     "ReferenceFamily",
     "RigidPlant",
     "RobotModelError",
     "RobotSpec",
+    "RobustnessMap",
     "STRATEGIES",
     "SimConfig",
     "SimLog",
@@ -130,6 +134,7 @@ __all__ = [
     "push_run",
     "push_sweep",
     "pushes_run",
+    "robustness_map",
     "run_closed_loop",
     "save_family",
     "simulate",
@@ -159,6 +164,7 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
         MuJoCoConfig,
         PhysicalVerdict,
         PushProtocol,
+        RandomPushes,
         SimConfig,
     )
     from .control import STRATEGIES, AccelerationQP, AdaptiveController, QPResult, QPStatus, TickInfo
@@ -177,8 +183,10 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
         PLANTS,
         VERDICTS,
         HoleResult,
+        MapSettings,
         MaxPush,
         PushResult,
+        RobustnessMap,
         WalkResult,
         hole_run,
         load_setup,
@@ -186,6 +194,7 @@ if TYPE_CHECKING:  # what the lazy look-up returns, for type checkers and IDEs
         push_run,
         push_sweep,
         pushes_run,
+        robustness_map,
         run_closed_loop,
         steady_walk,
     )

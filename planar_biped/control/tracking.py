@@ -415,10 +415,10 @@ def tick(tree, geometry, consts, ws, coefficients, G, g, sign, extra, cfg, ints,
         h = 0.5 * ((np.floor(t / dt + 1e-9) + 1.0) * dt - t)
     hh = 0.5 * h * h
     dpm1, dpm2 = dp1 + h * ddp1, dp2 + h * ddp2
-    p1m = p1 + h * dp1 + hh * ddp1
+    # Clamped into the domain as p1 itself is (``advance``): after an infeasible QP the
+    # least-violating p1_ddot may point out of it, and the family exists only inside.
     lo, hi = cfg[LO], cfg[HI]
-    if not lo <= p1m <= hi:
-        p1m = min(max(p1m, lo), hi)
+    p1m = min(max(p1 + h * dp1 + hh * ddp1, lo), hi)
     p2m = p2 + h * dp2 + hh * ddp2
     nb, free0, free1 = ints[NB], ints[FREE0], ints[FREE1]
     nv = G.shape[1]
