@@ -187,3 +187,23 @@ def test_unchecked_constructors_build_the_same_objects():
                 np.isnan(getattr(a, f.name)) and np.isnan(getattr(b, f.name))), f.name
         with pytest.raises(dataclasses.FrozenInstanceError):
             b.t = 0.0  # type: ignore[misc]
+
+
+def test_the_loops_finiteness_checks_are_numpys():
+    """The closed loop's per-tick checks (a sum of Python floats) flag exactly what ``np.isfinite`` does."""
+    from planar_biped.sim.loop import _finite, _finite_vector
+    from planar_biped.sim.types import PlantStep
+
+    q, w = np.linspace(-3.0, 3.0, 5), np.array([10.0, 300.0, -2.0])
+    good = State.unchecked("left", 0.1, q, q)
+    assert _finite_vector(q) and _finite(PlantStep.unchecked(0.0, good, w, np.zeros(2)))
+    for bad in (np.nan, np.inf, -np.inf):
+        for i in range(5):
+            x = q.copy()
+            x[i] = bad
+            assert not _finite_vector(x)
+            assert not _finite(PlantStep.unchecked(0.0, State.unchecked("left", 0.1, x, q), w, np.zeros(2)))
+            assert not _finite(PlantStep.unchecked(0.0, State.unchecked("left", 0.1, q, x), w, np.zeros(2)))
+        assert not _finite(PlantStep.unchecked(0.0, good, np.array([0.0, bad, 0.0]), np.zeros(2)))
+    assert not _finite_vector(np.array([np.inf, -np.inf, 0.0, 0.0, 0.0]))  # inf - inf is NaN, still flagged
+    assert _finite_vector([1.0, 2.0]) and not _finite_vector([1.0, np.nan])  # not an array: numpy's own test

@@ -195,7 +195,7 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
         if pause is not None and t_next > pause:
             break
         u = torque(t, current)
-        if not np.all(np.isfinite(u)):
+        if not _finite_vector(u):
             log.events.append(Event(t, "invalid_torque", {"why": f"the controller returned torques {u!r}"}))
             at.fallen = True
             break
@@ -241,11 +241,21 @@ def _loop(plant: Plant, controller: Controller, log: _LogBuilder, at: _At, n_tic
 def _finite(step: PlantStep) -> bool:
     """Are the state and wrench a plant step reports finite?
 
-    One sum of squares: NaN and inf propagate into it, and squares never meet as inf - inf,
-    so a diverged step raises no floating-point warning on the way (and this is cheap per tick).
+    One sum of Python floats: NaN propagates into it, inf too (and inf - inf is NaN), Python's
+    float arithmetic raises no floating-point warning on the way, and on these short vectors
+    it costs a fraction of numpy's ``isfinite`` or a dot product (both ~1-3 us per tick);
+    only finite entries summing past 1e308 would count as non-finite, which no state or wrench
+    of a walking robot comes near.
     """
     s, w = step.state, step.wrench
-    return math.isfinite(s.x_sole + float(s.q1 @ s.q1) + float(s.dq1 @ s.dq1) + float(w @ w))
+    return math.isfinite(s.x_sole + sum(s.q1.tolist()) + sum(s.dq1.tolist()) + sum(w.tolist()))
+
+
+def _finite_vector(u: Any) -> bool:
+    """``np.all(np.isfinite(u))``, by ``_finite``'s sum for a float vector (what controllers return)."""
+    if type(u) is np.ndarray and u.ndim == 1 and u.dtype == np.float64:
+        return math.isfinite(sum(u.tolist()))
+    return bool(np.all(np.isfinite(u)))
 
 
 def _touchdown_event(td: Touchdown) -> Event:
