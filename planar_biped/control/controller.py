@@ -308,8 +308,8 @@ class AdaptiveController:
         assert self.qp is not None
         result = self.qp.solve_proxsuite(self._x_ref, self._C, self._d)
         ddp = [x0, x1]
-        for j, i in enumerate(self.free):
-            ddp[i] = float(result.x[j])
+        for i, x in zip(self.free, result.x.tolist(), strict=True):
+            ddp[i] = x
         return ddp[0], ddp[1], result.status
 
     def _torque_pinocchio(self, t: float, state: State) -> np.ndarray:

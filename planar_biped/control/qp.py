@@ -13,6 +13,7 @@ safely), but it is deterministic: ``snapshot()`` records the problems that reach
 
 from __future__ import annotations
 
+import math
 from enum import IntEnum
 from typing import NamedTuple
 
@@ -116,6 +117,7 @@ class AccelerationQP:
         self._d_slack = np.zeros(2 * n_in)
         self._lower = np.full(n_in, -_INF)
         self._multipliers: np.ndarray | None = None
+        self._iterations = 0  # of the last accepted ProxSuite solve
         self._no_multipliers = np.zeros(n_in)
         self._no_multipliers.flags.writeable = False
 
@@ -201,12 +203,14 @@ class AccelerationQP:
         else:
             self.qp.update(g=g, C=C, u=d, update_preconditioner=False)
         self.qp.solve()
-        if not self._accept(C, d):
+        x = self._accepted()
+        if x is None:
             # Warm starts from a very different active set can stall ProxSuite (seen: 7906
             # iterations on a QP with no active row); a cold start solves those in a few.
             self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
             self.qp.solve()
-            if not self._accept(C, d):
+            x = self._accepted()
+            if x is None:
                 # ProxSuite's infeasibility test can be fooled by parallel rows (for one free
                 # component every row is parallel): rows x >= 0.99999988 and x >= 1 were
                 # declared infeasible. Merging them is an exact reformulation.
@@ -218,17 +222,27 @@ class AccelerationQP:
                 self._multipliers = np.zeros(self.n_in)
                 norms = np.linalg.norm(C[source[kept]], axis=1)
                 self._multipliers[source[kept]] = self.qp.results.z[kept] / norms
+                x = self._accepted()
             self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-            if not self._accept(C, d):
+            if x is None:
                 return self._least_violating(x_ref, C, d)
-        res = self.qp.results
-        return QPResult(res.x.copy(), QPStatus.SOLVED, int(res.info.iter), 0.0)
+        return QPResult(x, QPStatus.SOLVED, self._iterations, 0.0)
 
-    def _accept(self, C: np.ndarray, d: np.ndarray) -> bool:
-        # ProxSuite's own primal residual is max(C x - d)_+ here (no equality rows).
+    def _accepted(self) -> np.ndarray | None:
+        """ProxSuite's solution (a copy) if it solved (17) with every row within ``PRIMAL_TOL``, else None.
+
+        ProxSuite's own primal residual is max(C x - d)_+ here (no equality rows). Each
+        attribute of its results is a conversion, and numpy's ``isfinite`` on two entries
+        costs more than the rest of the check: the finiteness test is a sum of Python floats
+        (NaN and inf propagate into it).
+        """
         res = self.qp.results
-        return (res.info.status == proxqp.PROXQP_SOLVED and res.info.pri_res <= self.PRIMAL_TOL
-                and bool(np.all(np.isfinite(res.x))))
+        info = res.info
+        if info.status != proxqp.PROXQP_SOLVED or not info.pri_res <= self.PRIMAL_TOL:
+            return None
+        x = res.x.copy()
+        self._iterations = int(info.iter)
+        return x if math.isfinite(sum(x.tolist())) else None
 
     def _least_violating(self, x_ref: np.ndarray, C: np.ndarray, d: np.ndarray) -> QPResult:
         n = self.n
