@@ -104,15 +104,17 @@ def record_push_qps(biped, family, force: float = 600.0,
 
 
 def time_qp(qps, repeat: int = 30) -> list[float]:
-    """Microseconds per warm-started ProxSuite update + solve, replaying recorded QPs in order."""
+    """Microseconds of the median ``AccelerationQP.solve`` (ProxSuite warm-started, its checks), replaying QPs."""
     samples = []
+    clock = time.perf_counter
     for _ in range(repeat):
         qp = AccelerationQP(len(qps[0][0]), len(qps[0][2]))
-        qp.solve(*qps[0])
-        start = time.perf_counter()
+        each = []
         for x_ref, C, d in qps:
+            start = clock()
             qp.solve(x_ref, C, d)
-        samples.append((time.perf_counter() - start) / len(qps) * 1e6)
+            each.append(clock() - start)
+        samples.append(float(np.median(each)) * 1e6)
     return samples
 
 
@@ -297,26 +299,53 @@ def reaching_proxsuite(qps) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
     return [(x, C, d) for x, C, d in qps if not np.all(C @ x <= d)]
 
 
-def time_qp_raw(qps, repeat: int = 30) -> list[float]:
-    """Microseconds per bare ProxSuite ``update`` + ``solve``, replaying recorded QPs on one warm-started solver.
+class _TimedSolver:
+    """A ProxSuite solver whose ``init``, ``update`` and ``solve`` calls are timed; everything else passes through."""
 
-    The solver has ``AccelerationQP``'s settings; no wrapper, no check, no copy: the cost of
-    the ProxSuite calls themselves, the denominator of the overhead ratio.
+    def __init__(self, solver: Any):
+        object.__setattr__(self, "_solver", solver)
+        object.__setattr__(self, "seconds", 0.0)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._solver, name)
+
+    def _timed(self, method: str, *args, **kwargs) -> Any:
+        start = time.perf_counter()
+        out = getattr(self._solver, method)(*args, **kwargs)
+        object.__setattr__(self, "seconds", self.seconds + time.perf_counter() - start)
+        return out
+
+    def init(self, *args, **kwargs) -> Any:
+        return self._timed("init", *args, **kwargs)
+
+    def update(self, *args, **kwargs) -> Any:
+        return self._timed("update", *args, **kwargs)
+
+    def solve(self, *args, **kwargs) -> Any:
+        return self._timed("solve", *args, **kwargs)
+
+
+def time_qp_raw(qps, repeat: int = 30) -> list[float]:
+    """Microseconds of the median QP inside ProxSuite's own ``init``/``update``/``solve`` calls, replaying recorded QPs.
+
+    The QPs go through ``AccelerationQP.solve_proxsuite`` in order, as in the loop (warm
+    starts, and the cold restart, merged rows or slack QP when a warm start stalls), and
+    only the time spent inside ProxSuite's calls is counted: the denominator of the overhead
+    ratio, so that everything around those calls counts as overhead.
     """
     n, m = len(qps[0][0]), len(qps[0][2])
-    lower = np.full(m, -1e20)
     samples = []
     for _ in range(repeat):
-        solver = AccelerationQP(n, m).qp
-        x_ref, C, d = qps[0]
-        solver.init(np.eye(n), -x_ref, None, None, C, lower, d)
-        solver.solve()
-        problems = [(-x, C, d) for x, C, d in qps]
-        start = time.perf_counter()
-        for g, C, d in problems:
-            solver.update(g=g, C=C, u=d, update_preconditioner=False)
-            solver.solve()
-        samples.append((time.perf_counter() - start) / len(problems) * 1e6)
+        qp = AccelerationQP(n, m)
+        solvers = qp.qp, qp.slack = _TimedSolver(qp.qp), _TimedSolver(qp.slack)
+        each = []
+        for x_ref, C, d in qps:
+            before = sum(s.seconds for s in solvers)
+            qp.solve_proxsuite(x_ref, C, d)
+            each.append(sum(s.seconds for s in solvers) - before)
+        # The median QP, as tick_us is the median tick: a few QPs whose warm start stalls
+        # cost a hundred times the others, and would make a mean of either meaningless.
+        samples.append(float(np.median(each)) * 1e6)
     return samples
 
 
@@ -434,15 +463,15 @@ def sim_tick_stages(biped, family, config: Config = DEFAULT, steps: int = 20) ->
         Microseconds per tick: 'total' (the walk's wall time, setup and analysis included),
         'controller' (``AdaptiveController.torque``) and of it 'controller_kernel'
         (``tracking.tick``), 'plant' (``RigidPlant.step``) and of it 'plant_kernel'
-        (``model.compiled.plant_step``, touchdown location included), 'info_and_log'
-        (``info()`` and the log's row), 'loop' (the rest of ``sim.loop``'s periods), 'outside'
-        (building the controller and plant, the log's arrays, the walk's analysis); then
-        'ticks' and 'timer_us'.
+        (``model.compiled.plant_step``, touchdown location included), 'info' (the controller's
+        ``info()``), 'loop' (the rest of ``sim.loop.simulate``: the periods' bookkeeping and
+        checks, the log's rows, then its arrays), 'outside' (building the controller and
+        plant, the walk's analysis); then 'ticks' and 'timer_us'.
     """
     from .control import controller as controller_module
     from .control import tracking
+    from .experiments import closed_loop as closed_loop_module
     from .experiments import steady_walk
-    from .sim import loop as loop_module
     from .sim import rigid as rigid_module
 
     steady_walk(1, "both", config=config, biped=biped, family=family)  # every kernel compiled or loaded
@@ -451,8 +480,7 @@ def sim_tick_stages(biped, family, config: Config = DEFAULT, steps: int = 20) ->
               "plant": (rigid_module.RigidPlant, "step"),
               "plant_kernel": (rigid_module, "plant_step"),
               "info": (controller_module.AdaptiveController, "info"),
-              "log": (loop_module._LogBuilder, "add"),
-              "periods": (loop_module, "_loop")}
+              "simulate": (closed_loop_module, "simulate")}
     with contextlib.ExitStack() as stack:
         timers = {key: stack.enter_context(_Patched(*where)) for key, where in probes.items()}
         start = time.perf_counter()
@@ -465,9 +493,9 @@ def sim_tick_stages(biped, family, config: Config = DEFAULT, steps: int = 20) ->
             probe.noop()
     us = {key: timer.seconds / n * 1e6 for key, timer in timers.items()}
     return {"total": total / n * 1e6, "controller": us["controller"], "controller_kernel": us["controller_kernel"],
-            "plant": us["plant"], "plant_kernel": us["plant_kernel"], "info_and_log": us["info"] + us["log"],
-            "loop": us["periods"] - us["controller"] - us["plant"] - us["info"] - us["log"],
-            "outside": (total - timers["periods"].seconds) / n * 1e6, "ticks": n,
+            "plant": us["plant"], "plant_kernel": us["plant_kernel"], "info": us["info"],
+            "loop": us["simulate"] - us["controller"] - us["plant"] - us["info"],
+            "outside": (total - timers["simulate"].seconds) / n * 1e6, "ticks": n,
             "timer_us": calibration.seconds / calibration.calls * 1e6}
 
 

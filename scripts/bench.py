@@ -127,8 +127,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"where a simulated ms goes (us, calls timed one by one, {stages['timer_us']:.2f} us of timer each): "
           f"total {stages['total']:.1f}; controller {stages['controller']:.1f} (compiled call "
           f"{stages['controller_kernel']:.1f}), plant {stages['plant']:.1f} (compiled call "
-          f"{stages['plant_kernel']:.1f}), info + log row {stages['info_and_log']:.1f}, loop {stages['loop']:.1f}, "
-          f"outside the loop (set-up, log arrays, analysis) {stages['outside']:.1f}")
+          f"{stages['plant_kernel']:.1f}), info() {stages['info']:.1f}, loop and log {stages['loop']:.1f}, "
+          f"set-up and analysis {stages['outside']:.1f}")
 
     trials = [time_calls(lambda: push_run(300.0, "both", config=config, biped=biped, family=family))[1]
               for _ in range(3)]
