@@ -511,3 +511,10 @@ def time_map(config: Config = DEFAULT, robot: str | Path = "biped7", family_path
     wall = time.perf_counter() - start
     return wall, {f"{c.strategy} phase {c.phase:g} at {c.direction_deg:g} deg": c.max_push_N
                   for c in result.cells.values()}
+
+
+def family_position_change(new, old, n: int = 21) -> float:
+    """Largest |q1d| difference [rad] between two families on a grid of their (common) domain and a step's time."""
+    t = np.linspace(0.0, old.T_star, n)
+    lo, hi = old.domain[0]
+    return float(max(np.max(np.abs(new.positions(p1, t) - old.positions(p1, t))) for p1 in np.linspace(lo, hi, 5)))

@@ -27,6 +27,7 @@ from planar_biped.bench import (
     MAP_WORKERS,
     TARGETS,
     compare_qp_solvers,
+    family_position_change,
     machine_description,
     reaching_proxsuite,
     record_push_qps,
@@ -161,10 +162,12 @@ def main(argv: list[str] | None = None) -> int:
         regenerated = optimize_family(biped, config.gait, workers=2)
         out["gaits_seconds"] = time.perf_counter() - start
         out["gaits_p1_star_change"] = abs(regenerated.p1_star - family.p1_star)
-        out["gaits_max_coefficient_change"] = float(np.max(np.abs(regenerated.coefficients - family.coefficients)))
+        # The family's monomial coefficients are ill-conditioned (they move by ~1e2 for the same
+        # gaits); what it gives, q1d over its domain, is the comparison that means something.
+        out["gaits_max_position_change_rad"] = family_position_change(regenerated, family)
         print(f"regenerating the nine gaits and the family (2 workers): {out['gaits_seconds']:.1f} s "
-              f"(p1* moved by {out['gaits_p1_star_change']:.1e} m, coefficients by "
-              f"{out['gaits_max_coefficient_change']:.1e})")
+              f"(p1* moved by {out['gaits_p1_star_change']:.1e} m, q1d by "
+              f"{out['gaits_max_position_change_rad']:.1e} rad)")
 
     # -- the ratios the targets are stated in
     out["overhead_ratio"] = out["tick_us"]["median"] / (out["model_us"]["median"] + out["qp_raw_us"]["median"])
