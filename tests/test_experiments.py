@@ -241,6 +241,7 @@ def test_hole_step_length_converges_smoothly(holes, setup):
     assert h.p1_target == pytest.approx(family.p1_star + 0.10)
     assert abs(h.p1_final - h.p1_target) < 2e-3
     assert np.isfinite(h.convergence_seconds) and 0.0 < h.convergence_seconds < 2.0
+    assert f"{h.convergence_seconds:.2f}" == "0.80"  # the README's, to its last printed digit (compiled paths)
     p1 = h.log.controller["p"][:, 0]
     assert np.max(p1) < h.p1_target + 2e-3  # no overshoot past the tolerance
     # "Virtually no tracking error": the step that adapts p1 tracks at the ZOH level (~1e-5 rad).
