@@ -23,17 +23,10 @@ from planar_biped import cli  # first: limits BLAS threads before numpy loads
 from planar_biped.config import DEFAULT  # noqa: E402
 from planar_biped.errors import ParameterError  # noqa: E402
 from planar_biped.experiments import PAPER_MAX_PUSH  # noqa: E402
-from planar_biped.experiments.robustness import (  # noqa: E402
-    MapProgress,
-    MapSettings,
-    check_scheduler_address,
-    cluster_executor,
-    normalise_angle,
-    phase_grid,
-    random_pushes,
-    random_specs,
-    robustness_map,
-)
+from planar_biped.experiments.executors import check_scheduler_address, cluster_executor  # noqa: E402
+from planar_biped.experiments.push import normalise_angle  # noqa: E402
+from planar_biped.experiments.random_pushes import random_pushes, random_specs  # noqa: E402
+from planar_biped.experiments.robustness import MapProgress, MapSettings, phase_grid, robustness_map  # noqa: E402
 
 
 def _typed(parse: Callable[[str], Any]) -> Callable[[str], Any]:
@@ -87,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=cli.number("float", 0.0, inclusive=False), default=argparse.SUPPRESS,
                         help=f"push duration [s], > 0 (default: the setting push.duration, {DEFAULT.push.duration})")
     cli.add_engine_options(parser, verdict=True)
-    parser.add_argument("--family", default=None, help="reference family file (default: the robot's)")
+    parser.add_argument("--family", default=None, help="reference family file (None: the robot's own)", metavar="PATH.npz")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="local worker processes")
     parser.add_argument("--scheduler", type=_typed(check_scheduler_address), metavar="tcp://HOST:PORT",
                         help="run the trials on this Dask scheduler's workers instead of locally")
