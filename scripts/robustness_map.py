@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--duration", type=cli.number("float", 0.0, inclusive=False), default=argparse.SUPPRESS,
                         help=f"push duration [s], > 0 (default: the setting push.duration, {DEFAULT.push.duration})")
     cli.add_engine_options(parser, verdict=True)
-    parser.add_argument("--family", default=None, help="reference family file (None: the robot's own)", metavar="PATH.npz")
+    parser.add_argument("--family", default=None, help="reference family file (None: the robot's own)",
+                        metavar="PATH.npz")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="local worker processes")
     parser.add_argument("--scheduler", type=_typed(check_scheduler_address), metavar="tcp://HOST:PORT",
                         help="run the trials on this Dask scheduler's workers instead of locally")
