@@ -1,10 +1,11 @@
-"""The compiled plant (``model.compiled``) against Pinocchio: kernel by kernel, then whole runs.
+"""The compiled plant and tick (``model.compiled``, ``control.tracking.tick``) against Pinocchio.
 
-The kernels are generated from the stance model's own Pinocchio tree, so they must agree with
-``pin.rnea``, ``pin.crba`` and ``StanceModel.accelerations`` to round-off (1e-9 asked; about
-1e-12 seen) at any state, for biped7's massless feet (5 joints) and G1's massive ones (6, the
-swing ankle slaved). Whole runs then go through ``RigidPlant(compiled=True)`` and the
-Pinocchio reference path ``RigidPlant(compiled=False)``.
+Kernel by kernel, then tick by tick, then whole runs. The kernels are generated from the
+stance model's own Pinocchio tree, so they must agree with ``pin.rnea``, ``pin.crba`` and
+``StanceModel.accelerations`` to round-off (1e-9 asked; about 1e-12 seen) at any state, for
+biped7's massless feet (5 joints) and G1's massive ones (6, the swing ankle slaved). Whole
+runs then go through ``RigidPlant(compiled=True)`` / ``AdaptiveController(compiled=True)`` and
+the Pinocchio reference paths (``compiled=False``).
 
 Tolerances on whole runs: the two paths differ by ~1e-15 per operation, and each touchdown
 is located to ``SimConfig.event_tol`` = 1e-12 s by an Illinois iteration whose last bracket
