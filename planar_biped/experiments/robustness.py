@@ -52,7 +52,7 @@ import time
 import traceback
 import uuid
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, BrokenExecutor, Executor, Future, ProcessPoolExecutor, wait
 from contextlib import contextmanager, suppress
 from dataclasses import asdict, dataclass, field
@@ -606,7 +606,8 @@ class MapProgress(NamedTuple):
 def robustness_map(settings: MapSettings | None = None, workers: int = 1, executor: Executor | None = None,
                    out: str | Path | None = None, resume: bool = False, overwrite: bool = False,
                    progress: Callable[[MapProgress], None] | None = None,
-                   trial: Callable[[TrialSpec], Trial] = run_trial) -> RobustnessMap:
+                   trial: Callable[[TrialSpec], Trial] = run_trial,
+                   root_seeds: Mapping[CellKey, float] | None = None) -> RobustnessMap:
     """The maximum recoverable push of every cell of ``settings`` (the module's docstring says how).
 
     Args:
@@ -619,6 +620,10 @@ def robustness_map(settings: MapSettings | None = None, workers: int = 1, execut
         overwrite: replace an existing ``out`` by a new map (otherwise that is an error).
         progress: called after every finished cell and every batch of trials.
         trial: runs one trial (picklable by reference; default ``sweep.run_trial``).
+        root_seeds: forces [N] expected near the maxima of the cells searched first (those with no
+            neighbour to seed them, ``MapSettings.seeds``), e.g. the same cell's maximum under
+            nearby settings. Like a neighbour's seed, one changes the rounds of a search, not
+            its cell: a single cell's search can then ask for many grid forces at once.
 
     Returns:
         The map; ``complete`` unless some trials raised (``errors``).
@@ -685,7 +690,10 @@ def robustness_map(settings: MapSettings | None = None, workers: int = 1, execut
                 neighbour = seeds[key]
                 if neighbour is None or neighbour in result.cells or neighbour in errored:
                     waiting.remove(key)
-                    seed = result.cells[neighbour].max_push_N if neighbour in result.cells else None
+                    if neighbour is None:
+                        seed = None if root_seeds is None else root_seeds.get(key)
+                    else:
+                        seed = result.cells[neighbour].max_push_N if neighbour in result.cells else None
                     running[key] = job = _Search(seed, max_push_search(settings.config, 1, settings.lookahead, seed))
                     advance(key, job, None)
             for (key, slot), spec, outcome in runner.collect():
