@@ -458,6 +458,59 @@ class RandomPushes(Section):
 
 
 @dataclass(frozen=True)
+class Calibration(Section):
+    """Fitting the gains of (14) and (16) to the paper's maximum pushes (``experiments.calibration``).
+
+    The objective is J = sum_s w_s log(F_s / F_s_paper)^2 over the strategies s, plus
+    ``prior_weight`` times sum_i log(g_i / g_i_default)^2 over the fitted gains g_i; the
+    search is a grid over omega_n (the other gains at their defaults), then a pattern search
+    in log-gain space (``docs/protocols.md``, "Calibrating the gains").
+
+    Attributes:
+        weight_none: Weight w of ``none`` in the objective [-].
+        weight_p1: Weight of ``p1`` [-].
+        weight_p2: Weight of ``p2`` [-].
+        weight_both: Weight of ``both`` [-]. 0: ``both`` is explained (``experiments.fidelity``),
+            not fitted, so that its mismatch does not pull the other three away from the paper's.
+        prior_weight: Weight of the squared log-distance of the gains from their defaults [-]:
+            among gains that fit as well, the nearest to the defaults. At 1e-3 a factor 2 on
+            one gain costs what a 2 % error on one maximum does.
+        fit_cop_margin: Also fit ``ControlConfig.cop_margin`` (off: the paper gives it, 1 cm).
+        omega_n_grid: First stage: these omega_n [rad/s], the other gains at their defaults.
+        initial_step: The pattern search's first step, a factor on one gain [-].
+        min_step: The search stops once its step, halved in log each time no poll
+            improves, is below this factor [-].
+        max_tables: At most this many gain sets are measured by the fit, grid included [-].
+        omega_n_bounds: Range searched for omega_n [rad/s].
+        k1_bounds: Range searched for k1 [1/s^2].
+        k2_bounds: Range searched for k2 [1/s].
+        k3_bounds: Range searched for k3 [1/s].
+        cop_margin_bounds: Range searched for the QP's CoP margin [m].
+        sensitivity_factors: The sensitivity study multiplies one gain at a time by each of
+            these, around the fit and around the defaults [-].
+    """
+
+    weight_none: float = setting(1.0, "-", ge=0.0)
+    weight_p1: float = setting(1.0, "-", ge=0.0)
+    weight_p2: float = setting(1.0, "-", ge=0.0)
+    weight_both: float = setting(0.0, "-", ge=0.0)
+    prior_weight: float = setting(1e-3, "-", ge=0.0)
+    fit_cop_margin: bool = setting(False)
+    omega_n_grid: tuple[float, ...] = setting((20.0, 28.0, 40.0, 56.0, 80.0), "rad/s", gt=0.0, min_items=1,
+                                              increasing=True)
+    initial_step: float = setting(2.0, "-", gt=1.0)
+    min_step: float = setting(1.09, "-", gt=1.0)
+    max_tables: int = setting(40, "-", ge=1)
+    omega_n_bounds: tuple[float, float] = setting((5.0, 200.0), "rad/s", gt=0.0, increasing=True)
+    k1_bounds: tuple[float, float] = setting((1.0, 1e4), "1/s^2", gt=0.0, increasing=True)
+    k2_bounds: tuple[float, float] = setting((0.5, 500.0), "1/s", gt=0.0, increasing=True)
+    k3_bounds: tuple[float, float] = setting((0.5, 500.0), "1/s", gt=0.0, increasing=True)
+    cop_margin_bounds: tuple[float, float] = setting((0.002, 0.04), "m", gt=0.0, increasing=True)
+    sensitivity_factors: tuple[float, ...] = setting((0.25, 0.5, 1.0, 2.0, 4.0), "-", gt=0.0, min_items=1,
+                                                     increasing=True)
+
+
+@dataclass(frozen=True)
 class Config:
     """All defaults, grouped by the part of the pipeline that uses them.
 
@@ -481,6 +534,7 @@ class Config:
     mujoco: MuJoCoConfig = field(default_factory=MuJoCoConfig)
     physical: PhysicalVerdict = field(default_factory=PhysicalVerdict)
     random: RandomPushes = field(default_factory=RandomPushes)
+    calibration: Calibration = field(default_factory=Calibration)
 
     def __post_init__(self) -> None:
         hints = type_hints(type(self))

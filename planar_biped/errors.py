@@ -44,3 +44,7 @@ class OptimisationError(PlanarBipedError):
 
 class ConfigError(ParameterError):
     """A setting is unknown, of the wrong type or out of range, or a configuration file is malformed."""
+
+
+class CalibrationError(PlanarBipedError):
+    """A calibration cannot go on: a trial of its push tables raised, or its file cannot be continued."""
