@@ -5,7 +5,8 @@ response: a closed-form maximum push for each strategy, a power law of the gains
 through the robustness map's own seam (its ``trial`` function), so that a whole fit takes
 well under a second. The gains that reproduce the paper exactly are known by construction
 (``EXACT``). What the synthetic response cannot test is tested on the real controller: that
-a strategy's maximum does not depend on the settings the cache ignores.
+a strategy's maximum does not depend on the settings the cache ignores, and that the rows
+the analysis reports active at a real failing push are on their bounds.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import pytest
 
 from planar_biped.config import DEFAULT, Calibration, Config, ControlConfig
 from planar_biped.errors import ParameterError
-from planar_biped.experiments import PAPER_MAX_PUSH, push_run
+from planar_biped.experiments import PAPER_MAX_PUSH, load_setup, push_run
 from planar_biped.experiments.calibration import (
     IGNORED,
     Tables,
@@ -30,8 +31,10 @@ from planar_biped.experiments.calibration import (
     relative_errors,
     weighted,
 )
+from planar_biped.experiments.fidelity import failing_push, row_names
 from planar_biped.experiments.robustness import MapSettings, robustness_map
 from planar_biped.experiments.sweep import Trial, TrialSpec
+from planar_biped.model.stance import joint_signs
 
 #: The gains at which the synthetic response gives exactly the paper's maxima.
 EXACT = {"omega_n": 40.0, "k1": 200.0, "k2": 20.0, "k3": 10.0}
@@ -197,3 +200,38 @@ def test_a_maximum_does_not_depend_on_the_settings_its_cells_ignore(strategy):
     changed = replace(base, **{k: v for k, v in moved.items() if k in IGNORED[strategy]})
     assert changed != base
     np.testing.assert_array_equal(_logged_q1(strategy, base), _logged_q1(strategy, changed))
+
+
+@pytest.mark.parametrize("strategy, force", [("p1", 500.0), ("p2", 575.0), ("none", 100.0)])
+def test_the_rows_reported_active_at_a_real_failing_push_are_on_their_bounds(strategy, force):
+    """At the README's first failures: the reported rows, checked on the commanded wrench and torques."""
+    biped, _ = load_setup()
+    f = failing_push(strategy, force, DEFAULT)
+    assert not f.reason.startswith("recovered") and f.log is not None
+    assert f.at_failure, f
+    rows = row_names(biped, strategy)
+    commanded = f.log.controller["commanded"]
+
+    def excess(name: str, tick: int, margin: float) -> float:
+        """How far the commanded wrench or torque goes past the bound the row ``name`` stands for [N or N m]."""
+        ft, fn, my = commanded[tick, :3]
+        u = commanded[tick, 3:] * joint_signs(biped.nj)
+        joint = {j: k for k, j in enumerate(rows[:biped.nj])}
+        if name.startswith("torque"):
+            j = joint[f"torque {name.split()[1]} <= +limit"]
+            sign = 1.0 if name.endswith("+limit") else -1.0
+            return float(sign * u[j] - biped.torque_limit[j])
+        heel, toe = biped.foot.heel_x + margin, biped.foot.toe_x - margin
+        mu = DEFAULT.contact.mu
+        return {"friction f_t <= mu f_n": ft - mu * fn, "friction -f_t <= mu f_n": -ft - mu * fn,
+                "unilateral f_n >= f_min": DEFAULT.contact.min_normal_force - fn,
+                "CoP >= heel + margin": my + heel * fn, "CoP <= toe - margin": -my - toe * fn}[name]
+
+    margin = 0.0 if strategy == "none" else DEFAULT.control.cop_margin
+    assert f.failure_tick is not None
+    for row in f.at_failure:  # at or past its bound at the failing tick
+        assert excess(row.name, f.failure_tick, margin) >= -1e-6, row
+    if strategy != "none":
+        assert f.active_before and f.before_tick is not None and f.before_tick < f.failure_tick
+        for row in f.active_before:  # on its bound at the last tick the QP was solved
+            assert excess(row.name, f.before_tick, margin) == pytest.approx(0.0, abs=1e-6), row
