@@ -45,6 +45,8 @@ from .push import protocol_push, push_run
 from .setup import build_biped, load_setup
 from .sweep import Trial, TrialSpec
 
+#: Two times closer than this are the same instant (a tick at an impact is logged at its time) [s].
+_SAME_INSTANT = 1e-9
 #: The contact rows of (9) and (15), in ``model.constraints`` order.
 CONTACT_ROWS = ("friction f_t <= mu f_n", "friction -f_t <= mu f_n", "unilateral f_n >= f_min",
                 "CoP >= heel + margin", "CoP <= toe - margin")
@@ -91,6 +93,10 @@ class FailingPush:
         push_start_s, push_end_s: when the push acts [s].
         failure_t_s: the failing tick [s] (None: the run did not fail at a tick).
         at_touchdown: the failing tick is an impact instant.
+        when: where the failing tick lies: 'at an impact', 'in the tick of an impact' (the
+            hold interval that an impact ends), 'at the push' (up to the tick the push ends
+            in), 'between impacts', or 'no failing tick'.
+        touchdowns_before_failure: touchdowns after the push and before the failing tick.
         touchdowns_s: every touchdown of the run [s].
         touchdown_p2_s: p2 at each of them, just before the impact [s] (T* on the nominal walk).
         T_star_s: the preferred step's duration [s].
@@ -116,6 +122,8 @@ class FailingPush:
     push_end_s: float
     failure_t_s: float | None
     at_touchdown: bool
+    when: str
+    touchdowns_before_failure: int
     touchdowns_s: list[float]
     touchdown_p2_s: list[float]
     T_star_s: float
@@ -227,10 +235,18 @@ def failing_push(strategy: str, force: float, config: Config, robot: str = "bipe
     bracket = lengths[lo_i:hi_i + 1]
     errors = [float(e) for g, e in zip(family.gaits, family.fit_errors, strict=True)
               if np.any(np.isclose(g.step_length, bracket))]
-    at_td = fail is not None and any(abs(log.t[fail] - t) < 1e-9 for t in touchdowns)
+    at_td = fail is not None and any(abs(log.t[fail] - t) < _SAME_INSTANT for t in touchdowns)
+    when, before_failure = "no failing tick", 0
+    if fail is not None:
+        t_fail, dt = float(log.t[fail]), config.sim.dt
+        before_failure = sum(1 for t in touchdowns if push.end < t < t_fail - _SAME_INSTANT)
+        when = ("at an impact" if at_td else
+                "in the tick of an impact" if any(t_fail < t <= t_fail + dt for t in touchdowns) else
+                "at the push" if t_fail <= push.end + dt else "between impacts")
     return FailingPush(
         strategy=strategy, force_N=float(force), reason=result.reason, push_start_s=push.start, push_end_s=push.end,
-        failure_t_s=None if fail is None else float(log.t[fail]), at_touchdown=at_td, touchdowns_s=touchdowns,
+        failure_t_s=None if fail is None else float(log.t[fail]), at_touchdown=at_td, when=when,
+        touchdowns_before_failure=before_failure, touchdowns_s=touchdowns,
         touchdown_p2_s=_touchdown_p2(log, touchdowns), T_star_s=family.T_star, active_before=active_before,
         before_t_s=None if before is None else float(log.t[before]), at_failure=at_failure,
         p1_range_m=(p1_lo, p1_hi), pace_range=(float(np.min(dp[after, 1])), float(np.max(dp[after, 1]))),
@@ -421,47 +437,47 @@ def measure_hypotheses(tables: Tables, config: Config, seeds: Mapping[str, float
 
 @dataclass
 class BothReport:
-    """What limits each strategy at its maximum, at the defaults and at the fit, and the hypotheses measured.
+    """What limits each strategy at its maximum, and the hypotheses measured, at each centre (defaults, fit).
 
     Attributes:
-        failing: by centre ('default', 'fit'), by strategy, the push just above the maximum.
-        hypotheses: the push table under each hypothesis, on top of the fitted gains.
-        exact_family: ``both``'s push just above its maximum with the family exact at five
-            gaits (the impact-time mismatch of another family; None if not measured).
+        failing: by centre, by strategy, the push just above the maximum.
+        hypotheses: by centre, the push table under each hypothesis on top of that centre's settings.
+        exact_family: by centre, ``both``'s push just above its maximum with the family exact
+            at five gaits (the impact-time mismatch of another family).
     """
 
     failing: dict[str, dict[str, FailingPush]]
-    hypotheses: list[HypothesisResult]
-    exact_family: FailingPush | None
+    hypotheses: dict[str, list[HypothesisResult]]
+    exact_family: dict[str, FailingPush]
 
     def to_json(self) -> dict[str, Any]:
         """The report as JSON values."""
         return {"failing": {c: {s: f.to_json() for s, f in by.items()} for c, by in self.failing.items()},
-                "hypotheses": [h.to_json() for h in self.hypotheses],
-                "exact_family": None if self.exact_family is None else self.exact_family.to_json()}
+                "hypotheses": {c: [h.to_json() for h in hs] for c, hs in self.hypotheses.items()},
+                "exact_family": {c: f.to_json() for c, f in self.exact_family.items()}}
 
 
-def explain_both(tables: Tables, centres: Mapping[str, Config], fitted: Config, derived: Path,
-                 strategies: Sequence[str], hypotheses: Sequence[Hypothesis] = HYPOTHESES) -> BothReport:
-    """``failing_pushes`` at each centre, then ``measure_hypotheses`` on top of ``fitted``.
+def explain_both(tables: Tables, centres: Mapping[str, Config], derived: Path, strategies: Sequence[str],
+                 hypotheses: Sequence[Hypothesis] = HYPOTHESES) -> BothReport:
+    """``failing_pushes`` at each centre, and ``measure_hypotheses`` on top of each.
 
     Args:
         tables: measures the tables (each centre's is measured already, or is now).
-        centres: the settings to analyse, by name (e.g. the defaults and the fit).
-        fitted: the settings the hypotheses change.
+        centres: the settings to analyse and to change, by name (e.g. the defaults and the fit).
         derived: the file a derived family is written to (``LOCAL_FAMILY``).
         strategies: the strategies of the tables.
         hypotheses: the changes to measure.
     """
     robot, family_path = tables.setup.robot, tables.setup.family_path
-    failing = {name: failing_pushes(tables.table(cfg, strategies), cfg, robot, family_path)
-               for name, cfg in centres.items()}
-    seeds = {s: c.max_push_N for s, c in tables.table(fitted, strategies).items()}
-    results = measure_hypotheses(tables, fitted, seeds, derived, strategies, hypotheses)
-    exact = None
-    for r in results:
-        if r.hypothesis.family == LOCAL_FAMILY and "both" in strategies:
-            changed = resolve(None, r.hypothesis.settings, base=fitted)
-            cell = tables.table(changed, ("both",), family_path=r.family_path)["both"]
-            exact = failing_push("both", cell.failed_above_N, changed, robot, r.family_path)
-    return BothReport(failing, results, exact)
+    failing, measured, exact = {}, {}, {}
+    for name, cfg in centres.items():
+        cells = tables.table(cfg, strategies)
+        failing[name] = failing_pushes(cells, cfg, robot, family_path)
+        seeds = {s: c.max_push_N for s, c in cells.items()}
+        measured[name] = measure_hypotheses(tables, cfg, seeds, derived, strategies, hypotheses)
+        for r in measured[name]:
+            if r.hypothesis.family == LOCAL_FAMILY and "both" in strategies:
+                changed = resolve(None, r.hypothesis.settings, base=cfg)
+                cell = tables.table(changed, ("both",), family_path=r.family_path)["both"]
+                exact[name] = failing_push("both", cell.failed_above_N, changed, robot, r.family_path)
+    return BothReport(failing, measured, exact)
