@@ -21,6 +21,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
@@ -439,4 +440,71 @@ def figure_robustness(result, path: str | Path, paper: dict[str, float] | None =
                  f"engine '{s.engine}', {s.verdict} verdict", fontsize=11)
     fig.tight_layout(rect=(0.0, 0.06, 1.0, 1.0))
     _save(fig, path, provenance or make_provenance(s.config, None, None, s.engine))
+    return fig
+
+
+def figure_sensitivity(result, path: str | Path, provenance: Mapping[str, Any] | None = None,
+                       band: float = 0.25):
+    """Each maximum recoverable push against each gain, one gain at a time, around the fit and the defaults.
+
+    One row per strategy, one column per gain; the gain's axis is logarithmic, as is the
+    force's. Solid: the gain moved away from the fitted gains; dashed: from the defaults.
+    The paper's maximum (section 5.1) is the horizontal line, with a band of +-``band`` around it.
+
+    Args:
+        result: an ``experiments.calibration.CalibrationResult`` with its sensitivity study.
+        path: PNG file to write; parent directories are created.
+        provenance: what made it, recorded in the PNG (default: the defaults' settings).
+        band: relative half-width of the band around the paper's value [-].
+
+    Returns:
+        The ``matplotlib.figure.Figure``, already saved and closed.
+
+    Raises:
+        ParameterError: the result holds no sensitivity study.
+    """
+    from ..control.controller import STRATEGIES
+    from ..experiments.calibration import UNITS
+    from ..experiments.sweep import PAPER_MAX_PUSH
+
+    points = result.sensitivity
+    if not points:
+        raise ParameterError("the calibration has no sensitivity study to draw (run it with one)")
+    parameters = list(dict.fromkeys(p.parameter for p in points))
+    centres = {"fit": (result.fit.best.gains, "-", "o", "around the fit"),
+               "default": (result.default_gains, "--", "s", "around the defaults")}
+    fig, axes = plt.subplots(len(STRATEGIES), len(parameters), figsize=(3.1 * len(parameters), 2.35 * len(STRATEGIES)),
+                             squeeze=False, sharex="col")
+    for i, strategy in enumerate(STRATEGIES):
+        paper = PAPER_MAX_PUSH[strategy]
+        for j, parameter in enumerate(parameters):
+            ax = axes[i][j]
+            ax.axhspan(paper * (1 - band), paper * (1 + band), color="0.85", lw=0)
+            ax.axhline(paper, color="0.3", lw=1.0)
+            for centre, (gains, style, marker, label) in centres.items():
+                line = sorted((p.value, p.max_push_N[strategy]) for p in points
+                              if p.centre == centre and p.parameter == parameter)
+                colour = "C0" if centre == "fit" else "C1"
+                ax.plot(*zip(*line, strict=True), style, marker=marker, ms=3.5, lw=1.2, color=colour, label=label)
+                ax.axvline(gains[parameter], color=colour, lw=0.7, ls=":")
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            for axis, subs in ((ax.xaxis, (1.0, 2.0, 5.0)), (ax.yaxis, (1.0, 1.5, 2.0, 3.0, 5.0, 7.0))):
+                axis.set_major_locator(matplotlib.ticker.LogLocator(subs=subs))  # plain numbers
+                axis.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+                axis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+            ax.grid(alpha=0.3, which="both")
+            ax.tick_params(labelsize=7)
+            if i == len(STRATEGIES) - 1:
+                ax.set_xlabel(f"{parameter} [{UNITS[parameter]}]", fontsize=9)
+            if j == 0:
+                ax.set_ylabel(f"{strategy}: max push [N]", fontsize=9)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    handles.append(plt.Rectangle((0, 0), 1, 1, color="0.85"))
+    labels.append(f"the paper's maximum, +-{band:.0%}")
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=9, frameon=False)
+    fig.suptitle("Maximum recoverable push against each gain, one at a time (forward, mid-step, commanded verdict)",
+                 fontsize=10)
+    fig.tight_layout(rect=(0.0, 0.04, 1.0, 0.98))
+    _save(fig, path, provenance or make_provenance(DEFAULT, None, None, "rigid"))
     return fig
