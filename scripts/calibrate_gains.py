@@ -43,6 +43,7 @@ def _scheduler(text: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="calibrate_gains.py", description=__doc__.splitlines()[0])
+    cli.add_robot_option(parser)
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="local worker processes")
     parser.add_argument("--scheduler", type=_scheduler, metavar="tcp://HOST:PORT",
                         help="run the trials on this Dask scheduler's workers instead of locally")
@@ -61,6 +62,9 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--workers is for local processes: with --scheduler the cluster's workers run the trials")
     if args.figure is not None and args.no_sensitivity:
         parser.error("--figure draws the sensitivity study: drop --no-sensitivity")
+    if args.robot != "biped7" and not args.no_both:
+        parser.error("the hypotheses for `both` are biped7's step lengths and domains: add --no-both for "
+                     f"{args.robot} (and mind that the paper's maxima are biped7's)")
     setup = cli.robot_setup(args)
     args.provenance = cli.report_provenance(parser, args, setup.biped, setup.family())
     table_setup = TableSetup(robot=setup.robot, family_path=str(setup.family_path))

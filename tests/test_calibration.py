@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -235,3 +238,17 @@ def test_the_rows_reported_active_at_a_real_failing_push_are_on_their_bounds(str
         assert f.active_before and f.before_tick is not None and f.before_tick < f.failure_tick
         for row in f.active_before:  # on its bound at the last tick the QP was solved
             assert excess(row.name, f.before_tick, margin) == pytest.approx(0.0, abs=1e-6), row
+
+
+def test_the_script_refuses_to_replace_a_calibration_and_conflicting_options(tmp_path):
+    script = Path(__file__).resolve().parents[1] / "scripts" / "calibrate_gains.py"
+    out = tmp_path / "c.json"
+    out.write_text("{}")
+    for args, message in (([], "already holds a calibration: resume it or overwrite it"),
+                          (["--no-sensitivity", "--figure", str(tmp_path / "f.png")], "drop --no-sensitivity"),
+                          (["--robot", "g1"], "add --no-both")):
+        done = subprocess.run([sys.executable, str(script), "--out", str(out), *args], capture_output=True,
+                              text=True, timeout=120)
+        assert done.returncode == 2 and message in done.stderr, done.stderr
+        assert len(done.stderr.strip().splitlines()) == 1
+    assert out.read_text() == "{}"
