@@ -134,15 +134,15 @@ def test_each_strategy_is_measured_only_where_its_settings_change():
 
 
 def test_a_resumed_calibration_is_the_uninterrupted_one(tmp_path):
-    whole, _ = _run(tmp_path / "whole.json")
+    whole, _ = _run(tmp_path / "whole.json", sensitivity=False)
     total = CALLS["n"]
     for stop in (total // 3, 2 * total // 3):  # interrupted twice, inside tables, then resumed to the end
         CALLS.update(n=0, stop_after=stop)
         with pytest.raises(KeyboardInterrupt):
-            _run(tmp_path / "cut.json", resume=(tmp_path / "cut.json").exists())
+            _run(tmp_path / "cut.json", resume=(tmp_path / "cut.json").exists(), sensitivity=False)
         assert (tmp_path / "cut.json.table").exists()  # the table in progress, kept
     CALLS.update(n=0, stop_after=None)
-    resumed, _ = _run(tmp_path / "cut.json", resume=True)
+    resumed, _ = _run(tmp_path / "cut.json", resume=True, sensitivity=False)
     assert 0 < CALLS["n"] < total
     a, b = whole.to_json(), resumed.to_json()
     for doc in (a, b):
