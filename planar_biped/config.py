@@ -470,8 +470,10 @@ class Calibration(Section):
         weight_none: Weight w of ``none`` in the objective [-].
         weight_p1: Weight of ``p1`` [-].
         weight_p2: Weight of ``p2`` [-].
-        weight_both: Weight of ``both`` [-]. 0: ``both`` is explained (``experiments.fidelity``),
-            not fitted, so that its mismatch does not pull the other three away from the paper's.
+        weight_both: Weight of ``both`` [-]. Weighed like the others: it is the only maximum
+            that depends on k3 (``p2``'s does not, measured), so fitting it costs the other
+            three little; 0 fits the other three alone (``both`` is then only explained,
+            ``experiments.fidelity``).
         prior_weight: Weight of the squared log-distance of the gains from their defaults [-]:
             among gains that fit as well, the nearest to the defaults. At 1e-3 a factor 2 on
             one gain costs what a 2 % error on one maximum does.
@@ -493,7 +495,7 @@ class Calibration(Section):
     weight_none: float = setting(1.0, "-", ge=0.0)
     weight_p1: float = setting(1.0, "-", ge=0.0)
     weight_p2: float = setting(1.0, "-", ge=0.0)
-    weight_both: float = setting(0.0, "-", ge=0.0)
+    weight_both: float = setting(1.0, "-", ge=0.0)
     prior_weight: float = setting(1e-3, "-", ge=0.0)
     fit_cop_margin: bool = setting(False)
     omega_n_grid: tuple[float, ...] = setting((20.0, 28.0, 40.0, 56.0, 80.0), "rad/s", gt=0.0, min_items=1,

@@ -88,12 +88,16 @@ def test_objective_is_the_weighted_sum_of_squared_log_errors_plus_the_prior():
         2.0 * math.log(1.0 / 55.0) ** 2 + 1.0 + 0.1 * math.log(2.0) ** 2)
     assert weighted(calib) == ("none", "p1", "p2")
     with pytest.raises(ParameterError, match="weighs no strategy"):
-        weighted(Calibration(weight_none=0.0, weight_p1=0.0, weight_p2=0.0))
+        weighted(Calibration(weight_none=0.0, weight_p1=0.0, weight_p2=0.0, weight_both=0.0))
     assert relative_errors({"none": 66.0, "both": 375.0}) == pytest.approx({"none": 0.2, "both": -0.5})
 
 
+#: The calibration of the synthetic tests weighs the three strategies whose maxima it can make exact.
+THREE = replace(DEFAULT, calibration=replace(DEFAULT.calibration, weight_both=0.0))
+
+
 def test_the_fit_finds_the_gains_of_a_synthetic_response():
-    result, _ = _run(sensitivity=False)
+    result, _ = _run(config=THREE, sensitivity=False)
     errors = relative_errors(result.fit_max_push_N)
     # The three fitted maxima reach the paper's to the search's 1 N resolution (1.8 % of 55 N) ...
     for s in ("none", "p1", "p2"):
@@ -118,7 +122,7 @@ def test_the_budget_stops_the_search():
 
 
 def test_each_strategy_is_measured_only_where_its_settings_change():
-    result, tables = _run(sensitivity=False)
+    result, tables = _run(config=THREE, sensitivity=False)
     by = {s: [c for c in tables.cells.values() if c.strategy == s] for s in PAPER_MAX_PUSH}
     omegas = {e.gains["omega_n"] for e in result.fit.evaluations}
     # `none` depends on omega_n alone: one cell per omega_n measured, whatever k1, k2, k3 did.
@@ -129,7 +133,7 @@ def test_each_strategy_is_measured_only_where_its_settings_change():
     assert len(by["both"]) == 2
     # Measuring everything again runs no trial.
     before = CALLS["n"]
-    calibrate(tables, DEFAULT, with_sensitivity=False)
+    calibrate(tables, THREE, with_sensitivity=False)
     assert CALLS["n"] == before
 
 
@@ -167,7 +171,7 @@ def test_the_report_has_the_paper_the_defaults_the_fit_and_the_sensitivity():
     assert set(doc["fit"]["gains"]) == {"omega_n", "k1", "k2", "k3"}
     for s, f in doc["fit"]["max_push_N"].items():
         assert doc["fit"]["relative_error"][s] == pytest.approx(f / PAPER_MAX_PUSH[s] - 1.0)
-    assert doc["objective"]["weights"] == {"none": 1.0, "p1": 1.0, "p2": 1.0, "both": 0.0}
+    assert doc["objective"]["weights"] == {"none": 1.0, "p1": 1.0, "p2": 1.0, "both": 1.0}
     # Every gain times every factor, around both centres; the centres themselves not measured again.
     factors = DEFAULT.calibration.sensitivity_factors
     points = doc["sensitivity"]["points"]
