@@ -44,6 +44,7 @@ def _scheduler(text: str) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = cli.Parser(prog="calibrate_gains.py", description=__doc__.splitlines()[0])
     cli.add_robot_option(parser)
+    parser.add_argument("--family", default=None, help="reference family file (default: the robot's)")
     parser.add_argument("--workers", type=cli.number("int", 1), default=1, help="local worker processes")
     parser.add_argument("--scheduler", type=_scheduler, metavar="tcp://HOST:PORT",
                         help="run the trials on this Dask scheduler's workers instead of locally")
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.robot != "biped7" and not args.no_both:
         parser.error("the hypotheses for `both` are biped7's step lengths and domains: add --no-both for "
                      f"{args.robot} (and mind that the paper's maxima are biped7's)")
-    setup = cli.robot_setup(args)
+    setup = cli.robot_setup(args, family=args.family)
     args.provenance = cli.report_provenance(parser, args, setup.biped, setup.family())
     table_setup = TableSetup(robot=setup.robot, family_path=str(setup.family_path))
     cluster = (cluster_executor(args.scheduler, setup.robot, str(setup.family_path)) if args.scheduler
