@@ -471,9 +471,9 @@ class Calibration(Section):
         weight_p1: Weight of ``p1`` [-].
         weight_p2: Weight of ``p2`` [-].
         weight_both: Weight of ``both`` [-]. Weighed like the others: it is the only maximum
-            that depends on k3 (``p2``'s does not, measured), so fitting it costs the other
-            three little; 0 fits the other three alone (``both`` is then only explained,
-            ``experiments.fidelity``).
+            that depends on k3 (``p2``'s barely: not at all at omega_n = 20 or 40 rad/s for k3
+            from 0.31 to 40 1/s, measured), so fitting it costs the other three little; 0 fits
+            the other three alone (``both`` is then only explained, ``experiments.fidelity``).
         prior_weight: Weight of the squared log-distance of the gains from their defaults [-]:
             among gains that fit as well, the nearest to the defaults. At 1e-3 a factor 2 on
             one gain costs what a 2 % error on one maximum does.
