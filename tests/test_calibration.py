@@ -256,3 +256,19 @@ def test_the_script_refuses_to_replace_a_calibration_and_conflicting_options(tmp
         assert done.returncode == 2 and message in done.stderr, done.stderr
         assert len(done.stderr.strip().splitlines()) == 1
     assert out.read_text() == "{}"
+
+
+#: Only `none` weighed, one grid point: a fit that measures the defaults' `none` cell alone.
+NONE_ONLY = replace(DEFAULT, calibration=replace(DEFAULT.calibration, weight_p1=0.0, weight_p2=0.0, weight_both=0.0,
+                                                 omega_n_grid=(20.0,), max_tables=1))
+#: The top-level README's `none` maximum (push_sweep.py) [N], to the search's resolution.
+README_NONE = 92.0
+
+
+def test_the_fits_trials_run_on_local_worker_processes():
+    """Real trials on the map's local pool: the fit's one cell is push_sweep's number."""
+    with Tables(TableSetup(), NONE_ONLY, workers=2) as tables:
+        fit = fit_gains(tables.measure(NONE_ONLY, weighted(NONE_ONLY.calibration)),
+                        {"omega_n": 20.0, "k1": 100.0, "k2": 20.0, "k3": 10.0}, NONE_ONLY.calibration, 1.0)
+    assert fit.tables == 1 and fit.stop == "budget of 1 tables"
+    assert README_NONE <= fit.best.max_push_N["none"] < README_NONE + 1.0

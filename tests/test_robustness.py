@@ -652,3 +652,20 @@ def test_a_dask_worker_killed_mid_trial_has_its_trial_run_elsewhere(dask_cluster
         client.wait_for_workers(2, timeout=120)  # the nanny has started a new worker process
     doc = _read(out)
     assert doc["complete"] and _cells(doc) == _cells(reference.to_json())
+
+
+def test_a_calibration_runs_its_trials_on_a_dask_cluster(dask_cluster, tmp_path):
+    """The calibration's push tables go through the map's executor: on the cluster, its cell is push_sweep's number."""
+    from planar_biped.experiments.calibration import Tables, TableSetup, fit_gains, weighted
+    from planar_biped.experiments.robustness import cluster_executor
+
+    address, _ = dask_cluster
+    config = replace(DEFAULT, calibration=replace(DEFAULT.calibration, weight_p1=0.0, weight_p2=0.0,
+                                                  weight_both=0.0, omega_n_grid=(20.0,), max_tables=1))
+    with cluster_executor(address) as executor, Tables(TableSetup(), config, executor=executor,
+                                                       out=tmp_path / "c.json") as tables:
+        fit = fit_gains(tables.measure(config, weighted(config.calibration)),
+                        {"omega_n": 20.0, "k1": 100.0, "k2": 20.0, "k3": 10.0}, config.calibration, 1.0)
+    assert README_MAX_PUSH["none"] <= fit.best.max_push_N["none"] < README_MAX_PUSH["none"] + 1.0
+    assert [c["strategy"] for c in json.loads((tmp_path / "c.json").read_text())["cells"]] == ["none"]
+
