@@ -320,10 +320,9 @@ class Tables:
         """What a cell depends on, hashed: the map record of ``strategy`` alone under ``config``.
 
         The record holds every setting but the calibration's own (those of ``IGNORED`` at
-        their defaults), the robot,
-        the engine, the verdict, the push, and the SHA-256 of the URDF and of the family
-        (not its path, so that a file stays valid where the package moves), and the trial
-        function if it is not the calibration's own.
+        their defaults), the robot, the engine, the verdict, the push, the SHA-256 of the
+        URDF and of the family (not its path, so that a file stays valid where the package
+        moves), and the trial function if it is not the calibration's own.
         """
         record = dict(self.setup.map_settings(_normalised(config, strategy), (strategy,), family_path).record)
         record.pop("family_path")
