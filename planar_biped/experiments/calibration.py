@@ -31,7 +31,7 @@ What keeps it cheap, exactly (no approximation):
   p1_dot with p1 = p1* and p1_dot = 0 exactly, so k1 and k2 do nothing (nor the domain
   barrier's rate). Cells are keyed (``Tables.key``) by what they depend on: a poll of k3
   measures ``p2`` alone, and ``none`` is measured once per omega_n;
-* the fit measures only the strategies it weighs (``both`` has weight 0 by default);
+* the fit measures only the strategies it weighs (``Calibration.weight_both = 0``: not ``both``);
 * each cell's search is seeded with the same strategy's maximum where the poll started, so
   that one cell alone asks for many grid forces at once (a seed changes the rounds of a
   search, never its cell);
