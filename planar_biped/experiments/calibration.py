@@ -31,7 +31,7 @@ What keeps it cheap, exactly (no approximation):
   p1_dot with p1 = p1* and p1_dot = 0 exactly, so k1 and k2 do nothing (nor the domain
   barrier's rate). Cells are keyed (``Tables.key``) by what they depend on: a poll of k3
   measures ``p2`` alone, and ``none`` is measured once per omega_n;
-* the fit measures only the strategies it weighs (``both`` has weight 0 by default);
+* the fit measures only the strategies it weighs (``Calibration.weight_both = 0``: not ``both``);
 * each cell's search is seeded with the same strategy's maximum where the poll started, so
   that one cell alone asks for many grid forces at once (a seed changes the rounds of a
   search, never its cell);
@@ -321,10 +321,9 @@ class Tables:
         """What a cell depends on, hashed: the map record of ``strategy`` alone under ``config``.
 
         The record holds every setting but the calibration's own (those of ``IGNORED`` at
-        their defaults), the robot,
-        the engine, the verdict, the push, and the SHA-256 of the URDF and of the family
-        (not its path, so that a file stays valid where the package moves), and the trial
-        function if it is not the calibration's own.
+        their defaults), the robot, the engine, the verdict, the push, the SHA-256 of the
+        URDF and of the family (not its path, so that a file stays valid where the package
+        moves), and the trial function if it is not the calibration's own.
         """
         record = dict(self.setup.map_settings(_normalised(config, strategy), (strategy,), family_path).record)
         record.pop("family_path")
