@@ -172,21 +172,15 @@ def test_the_physical_verdict_passes_a_quiet_tick_and_ignores_what_is_commanded(
 
 
 @pytest.mark.parametrize("side", [-1.0, 1.0])
-def test_a_foot_tipped_past_the_threshold_fails_on_either_side(biped, side):
-    for tilt, fails in ((0.99 * CRITERIA.foot_tilt, False), (1.01 * CRITERIA.foot_tilt, True)):
+@pytest.mark.parametrize(("measure", "limit", "reason"), [("foot_pitch", CRITERIA.foot_tilt, "tipped"),
+                                                        ("slip", CRITERIA.slip, "slipped")])
+def test_a_foot_tipped_or_slipped_past_the_threshold_fails_on_either_side(biped, side, measure, limit, reason):
+    for value, fails in ((0.99 * limit, False), (1.01 * limit, True)):
         monitor = physical(biped)
-        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": side * tilt, "slip": 0.0}))
+        measured = {"foot_pitch": 0.0, "slip": 0.0} | {measure: side * value}
+        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured=measured))
         assert (monitor.reason is not None) is fails
-    assert monitor.reason.startswith("stance foot tipped at t=1.101 s")
-
-
-@pytest.mark.parametrize("side", [-1.0, 1.0])
-def test_a_foot_slipped_past_the_threshold_fails_on_either_side(biped, side):
-    for slip, fails in ((0.99 * CRITERIA.slip, False), (1.01 * CRITERIA.slip, True)):
-        monitor = physical(biped)
-        monitor.on_step(1.1, np.zeros(5), plant_step(biped, 1.101, measured={"foot_pitch": 0.0, "slip": side * slip}))
-        assert (monitor.reason is not None) is fails
-    assert monitor.reason.startswith("stance foot slipped at t=1.101 s")
+    assert monitor.reason.startswith(f"stance foot {reason} at t=1.101 s")
 
 
 @pytest.mark.parametrize("side", [-1.0, 1.0])

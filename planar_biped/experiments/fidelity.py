@@ -43,7 +43,7 @@ from .calibration import Cell, Tables
 from .closed_loop import make_plant, walk_until
 from .push import protocol_push, push_run
 from .setup import build_biped, load_setup
-from .sweep import Trial, TrialSpec
+from .sweep import Trial, TrialSpec, trial_from
 
 #: Two times closer than this are the same instant (a tick at an impact is logged at its time) [s].
 _SAME_INSTANT = 1e-9
@@ -385,11 +385,7 @@ def reference_family_trial(spec: TrialSpec) -> Trial:
     """
     biped, family = _reference_setup(spec.robot, spec.family_path, spec.config)
     start = _reference_walk(spec.robot, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
-    res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
-                   biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start,
-                   verdict=spec.verdict)
-    return Trial(res.force, res.recovered, res.reason, res.physical_violation, res.joint_limit_excursion,
-                 res.foot_tilt, res.slip)
+    return trial_from(spec, biped, family, start)
 
 
 @dataclass

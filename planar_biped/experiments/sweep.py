@@ -21,6 +21,8 @@ import numpy as np
 from ..config import DEFAULT, Config
 from ..control.controller import STRATEGIES, check_strategy
 from ..errors import ParameterError
+from ..model.biped import Biped
+from ..reference.protocol import ReferenceFamily
 from ..sim.loop import LoopState
 from .closed_loop import check_engine, make_plant, walk_until
 from .push import check_push_args, protocol_push, push_run
@@ -93,6 +95,11 @@ def run_trial(spec: TrialSpec) -> Trial:
     """
     biped, family = load_setup(spec.robot, spec.family_path or None, spec.config)
     start = walk_to_push(spec.robot, spec.family_path, spec.config, spec.engine, spec.strategy, spec.phase)
+    return trial_from(spec, biped, family, start)
+
+
+def trial_from(spec: TrialSpec, biped: Biped, family: ReferenceFamily, start: LoopState) -> Trial:
+    """The trial ``spec`` on ``biped`` and ``family``, resumed from the saved walk ``start``."""
     res = push_run(spec.force, spec.strategy, spec.direction, spec.phase, spec.duration, spec.config,
                    biped, family, keep_log=False, plant=make_plant(spec.engine, biped, spec.config), start=start,
                    verdict=spec.verdict)
