@@ -199,7 +199,8 @@ class StanceModel:
                 the constraint's (0 for a plain step).
 
         Returns:
-            (q'_1..5 accelerations, the swing ankle's constraint torque, 0 if massless).
+            (q'_1..5 accelerations, the swing ankle's total torque [N m]: the foot-flat
+            constraint's plus ``tau[5]``, so the same whatever ``tau[5]`` is; 0 if massless).
 
         The massless swing foot needs no torque: one ``pin.aba``. A massive one is held flat
         by an ideal constraint q'_6 = swing_row @ q'_1..5 whose reaction is a torque tau_a on
