@@ -1108,10 +1108,11 @@ class PlainInfo(Recording):
         return (len(self.asked), 0.0)
 
 
-@pytest.mark.parametrize(("controller", "fields"), [(PlainInfo(), set()), (Recording(), {"calls", "t"})])
-def test_one_tick_logs_a_named_info_by_field_and_an_unnamed_one_not_at_all(biped, controller, fields):
+@pytest.mark.parametrize(("make", "fields"), [(PlainInfo, set()), (Recording, {"calls", "t"})])
+def test_one_tick_logs_a_named_info_by_field_and_an_unnamed_one_not_at_all(biped, make, fields):
     """The log's ``controller`` columns come from the first tick's info field names; a plain tuple gives none."""
-    log = simulate(biped, ScriptedPlant(), controller, State("left", 0.0, POSE, RATES), 1e-3)
+    # A fresh controller per run: it counts its calls, and a test may run twice in one process.
+    log = simulate(biped, ScriptedPlant(), make(), State("left", 0.0, POSE, RATES), 1e-3)
     assert len(log.t) == 1 and set(log.controller) == fields
     if fields:
         np.testing.assert_array_equal(log.controller["calls"], [1])
