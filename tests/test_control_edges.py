@@ -370,3 +370,25 @@ def test_a_qp_proxsuite_solves_reports_its_iterations_and_the_projection():
     assert result.status == QPStatus.SOLVED and not qp.pristine
     np.testing.assert_allclose(result.x, [0.5, 0.5], rtol=0, atol=1e-7)
     assert isinstance(result.iterations, int) and result.iterations >= 1
+
+
+def test_a_qp_solved_by_proxsuite_reports_no_violation():
+    """x_ref = 2 against x <= 1: ProxSuite's answer x = 1 is feasible, so the result's violation is exactly 0."""
+    qp = AccelerationQP(1, 1)
+    result = qp.solve(np.array([2.0]), np.array([[1.0]]), np.array([1.0]))
+    assert result.status is QPStatus.SOLVED and result.iterations > 0
+    assert result.x[0] == pytest.approx(1.0, abs=1e-8) and result.violation == 0.0
+
+
+def test_the_least_violating_point_is_exact_to_round_off():
+    """Rows x <= -1 and x >= 1: the least-violating x minimises (x + 1)^2 + (1 - x)^2 + eps (x - x_ref)^2.
+
+    Its closed form is x = (eps x_ref - 1 + 1) / (eps + 1 + 1). The answer is that closed form
+    to the last bit, summed in the rows' order, whatever ProxSuite's round-off: it depends on
+    the problem only, so identical runs give identical numbers.
+    """
+    eps, x_ref = AccelerationQP.SLACK_REG, 0.3
+    result = AccelerationQP(1, 2).solve(np.array([x_ref]), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]))
+    assert result.status is QPStatus.RELAXED and result.converged
+    assert result.x[0] == (eps * x_ref + 1.0 * -1.0 + -1.0 * -1.0) / (eps + 1.0 * 1.0 + -1.0 * -1.0)
+    assert abs(result.x[0] - eps * x_ref / (2.0 + eps)) <= 1e-15

@@ -174,6 +174,8 @@ def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped)
     energy_after = sum(biped.stance["right"].energy(landed.state.q1, landed.state.dq1))
     assert energy_after == pytest.approx(energy_before - landed.touchdown.energy_loss, abs=1e-9 * abs(energy_before))
     assert landed.state.side == "right" and ref.side == "right" and ref.t == landed.touchdown.t
+    # The impact's own checks travel with the step on both paths (a tuple of events, empty or not).
+    assert isinstance(landed.events, tuple) and [e.kind for e in landed.events] == [e.kind for e in step.events]
 
 
 @pytest.mark.parametrize("bad", [np.zeros(4), np.array([0.0, np.nan, 0.0, 0.0, 0.0])])
@@ -1116,3 +1118,37 @@ def test_one_tick_logs_a_named_info_by_field_and_an_unnamed_one_not_at_all(biped
     assert len(log.t) == 1 and set(log.controller) == fields
     if fields:
         np.testing.assert_array_equal(log.controller["calls"], [1])
+
+
+def test_a_bracket_already_within_the_event_tolerance_is_the_touchdown_at_its_end(biped):
+    """The touchdown search returns the bracket's end, where the sole is on the ground, when the bracket is tiny."""
+    plant = RigidPlant(biped, DEFAULT.sim)
+    t1 = 0.5 * DEFAULT.sim.event_tol
+    # The height is negative at t1 (the sole has landed) and positive at 0: t1 is the answer.
+    found = plant._locate_touchdown(0.0, t1, lambda c: ("motion at", c), lambda m: -1.0, 1.0)
+    assert found == (t1, ("motion at", t1))
+
+
+def test_the_touchdown_search_finds_the_root_of_a_linear_height(biped):
+    """Illinois on h(t) = 0.3 - t, bracketed by (0, 1]: the root 0.3 to the event tolerance, from below ground."""
+    plant = RigidPlant(biped, DEFAULT.sim)
+    t, motion = plant._locate_touchdown(0.0, 1.0, lambda c: c, lambda m: 0.3 - m, 0.3)
+    assert motion == t and 0.3 <= t <= 0.3 + DEFAULT.sim.event_tol
+
+
+def test_push_run_loads_the_setup_when_only_the_robot_is_given(biped):
+    """``push_run(biped=...)`` without a family loads the robot's own: the same run as with both given."""
+    from planar_biped.experiments.setup import load_setup
+
+    robot, family = load_setup()
+    alone = push_run(50.0, "none", biped=robot)
+    both = push_run(50.0, "none", biped=robot, family=family)
+    what = ("recovered", "reason", "steps_after_push")
+    assert [getattr(alone, k) for k in what] == [getattr(both, k) for k in what]
+    assert alone.p1_final == both.p1_final and alone.commanded_violation == both.commanded_violation
+
+
+@pytest.mark.parametrize("verdict", ["commanded", "physical"])
+def test_push_run_judges_by_the_verdict_it_is_given(verdict):
+    """The verdict named reaches the run: the result says which one judged it."""
+    assert push_run(50.0, "none", verdict=verdict).verdict == verdict
