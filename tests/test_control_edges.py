@@ -392,3 +392,24 @@ def test_the_least_violating_point_is_exact_to_round_off():
     assert result.status is QPStatus.RELAXED and result.converged
     assert result.x[0] == (eps * x_ref + 1.0 * -1.0 + -1.0 * -1.0) / (eps + 1.0 * 1.0 + -1.0 * -1.0)
     assert abs(result.x[0] - eps * x_ref / (2.0 + eps)) <= 1e-15
+
+
+def test_a_second_infeasible_qp_is_solved_with_its_own_rows():
+    """The slack QP is warm-started across ticks but must see each tick's rows and bounds.
+
+    Three free components (so ``_polish``, which handles one or two, does not recompute
+    the answer): two infeasible problems in turn on one ``AccelerationQP`` give each the
+    answer a fresh one gives it alone. Unpolished, the components no row constrains are only as
+    accurate as ProxSuite's tolerance over the slack problem's small regularisation weight
+    (1e-9 / 1e-6: ~1e-3), so the tolerance here is 1e-2; stale rows or bounds move them by 1.
+    """
+    first = (np.zeros(3), np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]]), np.array([-1.0, -1.0]))
+    second = (np.ones(3), np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0]]), np.array([-3.0, -1.0]))
+    qp = AccelerationQP(3, 2)
+    assert qp.solve(*first).status is QPStatus.RELAXED
+    again = qp.solve(*second)
+    alone = AccelerationQP(3, 2).solve(*second)
+    assert again.status is alone.status is QPStatus.RELAXED
+    np.testing.assert_allclose(again.x, alone.x, atol=1e-2)
+    # Rows x2 <= -3 and x2 >= 1: the least-violating x2 is -1 (up to the regulation's pull), x1, x3 stay at 1.
+    np.testing.assert_allclose(again.x, [1.0, -1.0, 1.0], atol=1e-2)
