@@ -19,6 +19,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from full_model import full_acceleration, vidx
 
 from planar_biped.errors import RobotModelError, StateError
 from planar_biped.model import SWING_ANKLE_ROW, Biped, check_vector, impact, other_side
@@ -57,10 +58,6 @@ def link_mass(link):
 
 def joint_offset(joint):
     return np.array([float(x) for x in joint.find("origin").get("xyz").split()])
-
-
-def vidx(model, name):
-    return model.joints[model.getJointId(name)].idx_v
 
 
 def trunk_com_from_sole(biped, side, q1):
@@ -185,21 +182,6 @@ def test_push_jacobian_is_the_trunk_coms_sensitivity_to_q1(biped, g1, rng, robot
 
 
 # -- the massive swing foot's constraint ----------------------------------------------------
-def full_acceleration(biped, side, q, v, ddq1):
-    """Full-model acceleration: the joints' from ddq1 (swing ankle slaved), the base's from a still stance sole."""
-    model, data = biped.full, biped.full.createData()
-    sole = model.getFrameId(biped.spec.foot_frame(side, "sole"))
-    a = np.zeros(model.nv)
-    for k, name in enumerate(q1_joint_names(biped.spec, side)):
-        a[vidx(model, name)] = ddq1[k]
-    a[vidx(model, biped.spec.joint(other_side(side), "ankle"))] = SWING_ANKLE_ROW @ ddq1
-    J = pin.computeFrameJacobian(model, data, q, sole, LWA)[[0, 2, 4]]
-    pin.forwardKinematics(model, data, q, v, a)
-    drift = pin.getFrameClassicalAcceleration(model, data, sole, LWA).vector[[0, 2, 4]]
-    a[:3] = np.linalg.solve(J[:, :3], -drift)
-    return a
-
-
 @pytest.mark.parametrize("side", SIDES)
 def test_an_external_swing_ankle_torque_is_absorbed_by_the_foot_flat_constraint(g1, rng, side):
     """An ideal constraint holds the swing foot flat whatever else acts on its ankle.
@@ -214,7 +196,7 @@ def test_an_external_swing_ankle_torque_is_absorbed_by_the_foot_flat_constraint(
     ankle = vidx(model, g1.spec.joint(other_side(side), "ankle"))
     for q1, dq1, ddq1 in postures(rng, 3):
         q, v = g1.full_state(side, 0.0, q1, dq1)
-        needed = pin.rnea(model, data, q, v, full_acceleration(g1, side, q, v, ddq1))[ankle]
+        needed = pin.rnea(model, data, q, v, full_acceleration(g1, side, q, v, ddq1)[0])[ankle]
         u, _ = stance.inverse_dynamics(q1, dq1, ddq1)
         for external in (0.0, 7.5, -30.0):
             acc, total = stance.accelerations(STANCE_SIGN * q1, STANCE_SIGN * dq1,
@@ -523,7 +505,7 @@ def test_a_freshly_built_robot_agrees_with_its_full_model(rng, robot):
             assert kinetic == pytest.approx(pin.computeKineticEnergy(model, data, q, v), abs=1e-9)
             assert potential == pytest.approx(pin.computePotentialEnergy(model, data, q), abs=1e-9)
             # M a + h = S^T u + J^T lambda on the full model.
-            a = full_acceleration(built, side, q, v, ddq1)
+            a, _ = full_acceleration(built, side, q, v, ddq1)
             u, wrench = stance.inverse_dynamics(q1, dq1, ddq1)
             J = pin.computeFrameJacobian(model, data, q, sole, LWA)[[0, 2, 4]]
             rhs = J.T @ wrench

@@ -14,10 +14,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from full_model import full_acceleration, vidx
 
 from planar_biped.config import DEFAULT, REFERENCE_LEG_LENGTH
 from planar_biped.errors import RobotModelError
-from planar_biped.model import SWING_ANKLE_ROW, Biped, impact, load_spec, other_side
+from planar_biped.model import Biped, impact, load_spec, other_side
 from planar_biped.model.spec import package_share
 from planar_biped.model.urdf import q1_joint_names
 from planar_biped.robots import BIPED7_URDF, resource
@@ -44,25 +45,6 @@ def random_state(rng, n=1):
     lo = np.array([-0.4, 0.05, -0.6, -0.6, 0.05])
     hi = np.array([0.4, 1.0, 0.6, 0.6, 1.2])
     return [(rng.uniform(lo, hi), rng.normal(0.0, 2.0, 5), rng.normal(0.0, 10.0, 5)) for _ in range(n)]
-
-
-def vidx(model, name):
-    return model.joints[model.getJointId(name)].idx_v
-
-
-def full_acceleration(biped, side, q, v, ddq1):
-    """Full-model acceleration: the joints' from ddq1 (swing ankle slaved), the base's from a still stance sole."""
-    model, data = biped.full, biped.full.createData()
-    sole = model.getFrameId(biped.spec.foot_frame(side, "sole"))
-    a = np.zeros(model.nv)
-    for k, name in enumerate(q1_joint_names(biped.spec, side)):
-        a[vidx(model, name)] = ddq1[k]
-    a[vidx(model, biped.spec.joint(other_side(side), "ankle"))] = SWING_ANKLE_ROW @ ddq1
-    J = pin.computeFrameJacobian(model, data, q, sole, LWA)[[0, 2, 4]]
-    pin.forwardKinematics(model, data, q, v, a)
-    drift = pin.getFrameClassicalAcceleration(model, data, sole, LWA).vector[[0, 2, 4]]
-    a[:3] = np.linalg.solve(J[:, :3], -drift)
-    return a, J
 
 
 def trunk_com_jacobian(model, q):
