@@ -394,6 +394,77 @@ def test_the_least_violating_point_is_exact_to_round_off():
     assert abs(result.x[0] - eps * x_ref / (2.0 + eps)) <= 1e-15
 
 
+def test_a_relaxed_result_counts_its_iterations_and_measures_a_small_violation():
+    """Rows x <= -0.1 and x >= 0.1: the least-violating x is eps x_ref / (2 + eps), violating by 0.1 + x.
+
+    A violation below 1 shows the worst row's excess is reported as it is, not clipped to a floor.
+    """
+    eps, x_ref = AccelerationQP.SLACK_REG, 0.3
+    result = AccelerationQP(1, 2).solve(np.array([x_ref]), np.array([[1.0], [-1.0]]), np.array([-0.1, -0.1]))
+    x = eps * x_ref / (2.0 + eps)
+    assert result.status is QPStatus.RELAXED and result.converged
+    assert isinstance(result.iterations, int) and result.iterations >= 1
+    assert result.x[0] == pytest.approx(x, rel=0, abs=1e-15)
+    assert result.violation == pytest.approx(0.1 + x, rel=0, abs=1e-12)
+
+
+def test_a_repeated_infeasible_qp_is_warm_started_from_the_last_answer():
+    """The slack QP, solved again on the same rows, starts at its last answer: fewer iterations, the same x.
+
+    A cold start is kept for the case the warm one fails (a non-finite or unsolved answer).
+    """
+    qp = AccelerationQP(1, 2)
+    problem = (np.array([0.3]), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]))
+    first, second = qp.solve(*problem), qp.solve(*problem)
+    assert first.status is second.status is QPStatus.RELAXED
+    assert second.iterations < first.iterations
+    np.testing.assert_array_equal(second.x, first.x)
+
+
+def test_the_polish_from_a_far_start_settles_on_the_least_violating_point():
+    """From x0 = 10 the violated rows change twice ({x <= -1, x <= 5}, {x <= -1}, {x <= -1, x >= 1}) before settling.
+
+    The answer is the closed form of the last set, to the last bit, as from a start near it.
+    """
+    eps, x_ref = AccelerationQP.SLACK_REG, 0.3
+    qp = AccelerationQP(1, 3)
+    C, d = np.array([[1.0], [-1.0], [1.0]]), np.array([-1.0, -1.0, 5.0])
+    x = (eps * x_ref + 1.0 * -1.0 + -1.0 * -1.0) / (eps + 1.0 * 1.0 + -1.0 * -1.0)
+    assert qp._polish(np.array([10.0]), np.array([x_ref]), C, d)[0] == x
+    assert qp._polish(np.array([x]), np.array([x_ref]), C, d)[0] == x
+
+
+def test_short_rows_are_merged_and_scaled_to_unit_norm_and_a_zero_row_warns_nothing():
+    """Rows shorter than 1 are parallel to their longer twins and come out of unit norm; a zero row is set aside.
+
+    0.5 x1 <= 0.25 is x1 <= 0.5, the same direction as 2 x1 <= 2 (x1 <= 1): merged into x1 <= 0.5.
+    0.1 x2 <= -0.02 is x2 <= -0.2 on its own. No division by a zero norm is attempted (no warning).
+    """
+    import warnings
+
+    from planar_biped.control.qp import merge_parallel_rows
+
+    C = np.array([[0.5, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.1]])
+    d = np.array([0.25, 2.0, 1.0, -0.02])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        Cm, dm, source = merge_parallel_rows(C, d)
+    np.testing.assert_array_equal(source, [0, 3, -1, -1])
+    np.testing.assert_allclose(Cm, [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(dm[:2], [0.5, -0.2], rtol=0, atol=1e-15)
+    assert np.all(dm[2:] == dm.max()) and dm.max() >= 1e20  # "0 x <= INF": no constraint
+
+
+def test_rows_whose_directions_differ_by_exactly_the_tolerance_are_not_parallel():
+    """``tol`` is strict: unit rows (1, 0) and (1, 1e-12) differ by exactly 1e-12 and stay two rows."""
+    from planar_biped.control.qp import merge_parallel_rows
+
+    C, d = np.array([[1.0, 0.0], [1.0, 1e-12]]), np.array([1.0, 2.0])
+    assert np.linalg.norm(C[1]) == 1.0  # so the scaled rows differ by exactly tol
+    np.testing.assert_array_equal(merge_parallel_rows(C, d, tol=1e-12)[2], [0, 1])
+    np.testing.assert_array_equal(merge_parallel_rows(C, d, tol=1.5e-12)[2], [0, -1])
+
+
 def test_a_second_infeasible_qp_is_solved_with_its_own_rows():
     """The slack QP is warm-started across ticks but must see each tick's rows and bounds.
 

@@ -375,8 +375,13 @@ def test_limits_are_the_urdfs_in_the_order_of_q1(distinct):
         np.testing.assert_array_equal(stance.floating.effortLimit, [np.inf] * 3 + list(distinct.torque_limit))
 
 
-def test_massive_stance_models_carry_the_swing_ankles_effort(g1):
-    """With massive feet the sixth joint, the swing ankle, has its URDF effort too."""
+def test_massive_stance_models_carry_the_swing_ankles_effort():
+    """With massive feet the sixth joint, the swing ankle, has its URDF effort too.
+
+    The robot is built here, not taken from the module's fixture, so that a mutation tool that
+    links a constructor to the tests that call it links this one.
+    """
+    g1 = Biped("g1")
     for side in SIDES:
         stance = g1.stance[side]
         ankle = g1.full.joints[g1.full.getJointId(g1.spec.joint(other_side(side), "ankle"))].idx_v
@@ -429,12 +434,13 @@ def test_joint_positions_append_the_flat_swing_foots_ankle(biped, rng):
 
 
 @pytest.mark.parametrize("robot", ["biped7", "g1"])
-def test_S_maps_q1_to_the_stance_models_joint_coordinates(biped, g1, rng, robot):
+def test_S_maps_q1_to_the_stance_models_joint_coordinates(rng, robot):
     """The map S gives the joint coordinates q' = S q1.
 
     The stance leg's signs are flipped and, with massive feet, the slaved swing ankle is appended.
+    The robot is built here (not shared by a fixture) so that the constructors are linked to this test.
     """
-    robot_model = biped if robot == "biped7" else g1
+    robot_model = Biped(robot)
     stance = robot_model.stance["right"]
     q1, dq1, _ = postures(rng, 1)[0]
     stance.set_state(q1, dq1)

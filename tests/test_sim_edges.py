@@ -398,6 +398,27 @@ def test_check_push_args_names_the_bad_argument_and_its_value(bad, message):
         check_push_args(**(GOOD_PUSH | bad))
 
 
+def test_push_run_refuses_an_unknown_verdict_before_loading_the_robot(monkeypatch):
+    """The arguments are checked first: a bad verdict costs no setup (robot and family) to report."""
+    def load_setup(**_):
+        raise AssertionError("the setup was loaded before the arguments were checked")
+
+    monkeypatch.setattr(push_module, "load_setup", load_setup)
+    with pytest.raises(ParameterError, match="^unknown verdict 'felt': choose one of commanded, physical$"):
+        push_run(100.0, "both", verdict="felt")
+
+
+def test_push_run_pushes_in_the_step_its_configuration_names():
+    """``PushProtocol.step`` = 2: the push starts at (2 - 1 + phase) T*, not in the default third step."""
+    from planar_biped.experiments.setup import load_setup
+
+    biped, family = load_setup()
+    config = replace(DEFAULT, push=replace(DEFAULT.push, step=2))
+    result = push_run(50.0, "both", config=config, biped=biped, family=family, keep_log=False)
+    (push,) = result.pushes
+    assert push.start == pytest.approx((1.0 + DEFAULT.push.phase) * family.T_star, rel=0, abs=1e-12)
+
+
 @pytest.mark.parametrize("edge", [{"force": 0.0}, {"force": 7}, {"phase": 0.0}, {"phase": 0.999}, {"duration": 1e-9},
                                   {"direction": 250.0}, {"direction": "backward"}, {"verdict": "physical"}])
 def test_check_push_args_accepts_the_edges_of_the_physical_range(edge):
@@ -572,6 +593,22 @@ def test_a_knee_in_the_ground_is_a_fall_that_gives_the_knees_height(biped, compi
     # Down is down: the next periods report no further fall.
     later = plant.step(np.zeros(5), 2 * DEFAULT.sim.dt)
     assert later.events == () and plant.fallen is True
+
+
+def test_the_fall_checks_are_strict_and_say_what_they_saw(biped):
+    """Each check fires strictly past its limit: a sole, a knee at z = 0 and a hip at its limit are not down yet.
+
+    The first failing check is the one reported, in the order scuff, hip, knee, with the value it saw.
+    """
+    plant = RigidPlant(biped)
+    h_min = DEFAULT.sim.hip_min_height
+    assert plant._fall_check(0.1, 0.0, h_min, 0.0) is None
+    scuff = plant._fall_check(0.1, -1e-15, h_min - 1.0, -1.0)
+    assert (scuff.t, scuff.kind, scuff.info) == (0.1, "scuff", {"height": -1e-15})
+    low = plant._fall_check(0.2, 0.0, h_min - 1e-12, -1.0)
+    assert (low.kind, low.info) == ("fall", {"why": f"hip at {h_min - 1e-12:.3f} m, below {h_min} m"})
+    knee = plant._fall_check(0.3, 0.0, h_min, -1e-15)
+    assert (knee.kind, knee.info) == ("fall", {"why": "a knee touches the ground (z = -0.000 m)"})
 
 
 #: The scripted plant's wrench: 500 N down on the sole, CoP 1 cm behind it (m_y = 5 N m) [N, N, N m].

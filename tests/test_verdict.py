@@ -69,6 +69,15 @@ def test_not_nominal_beyond_the_tolerances_on_either_side(offset):
     assert not is_nominal(P1_STAR + offset * PROTO.p1_tol, 1.0 + offset * PROTO.pace_tol, P1_STAR, PROTO)
 
 
+@pytest.mark.parametrize("sign", [-1.0, 1.0])
+def test_exactly_at_a_tolerance_is_not_nominal(sign):
+    """The bounds are strict. Tolerances of 1/8 m and 1/4 make the offsets exact in binary."""
+    proto = replace(PROTO, p1_tol=0.125, pace_tol=0.25)
+    assert not is_nominal(0.5 + sign * 0.125, 1.0, 0.5, proto)
+    assert not is_nominal(0.5, 1.0 + sign * 0.25, 0.5, proto)
+    assert is_nominal(0.5 + sign * 0.1249, 1.0 + sign * 0.2499, 0.5, proto)
+
+
 # -- when a run ends ----------------------------------------------------------------------------
 def test_a_run_ends_at_exactly_the_second_consecutive_nominal_touchdown_after_the_push(biped):
     monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
@@ -109,7 +118,8 @@ def test_a_run_ends_at_the_step_limit_if_never_nominal(biped):
 def test_a_relaxed_qp_ends_the_run_with_its_own_reason(biped):
     monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
     assert monitor.stop(StubController(status=QPStatus.RELAXED, commanded=standing_command(biped)), 1.1, 2)
-    assert monitor.reason.startswith("QP (17) infeasible at t=1.100 s")
+    # A command inside (11) breaks it by nothing: the excess is clipped at 0, never at more.
+    assert monitor.reason == "QP (17) infeasible at t=1.100 s: the least-violating p_ddot breaks (11) by 0"
 
 
 def test_a_commanded_violation_ends_the_run_with_its_own_reason(biped):
@@ -125,6 +135,12 @@ def test_a_commanded_violation_ends_the_run_with_its_own_reason(biped):
         assert monitor.stop(StubController(commanded=c), 1.1, 2) is fails
         assert (monitor.reason is not None) is fails
     assert monitor.reason.startswith("commanded u/wrench violate (11)")
+    # Exactly at the round-off tolerance is still compliant (min_normal_force is 0: exact in floats).
+    c = command.copy()
+    c[1], c[2] = DEFAULT.contact.min_normal_force - COMPLIANCE_TOL, 0.0
+    assert np.max(G @ c - g) == COMPLIANCE_TOL
+    monitor = PushMonitor(biped, P1_STAR, PROTO, PUSH_END)
+    assert not monitor.stop(StubController(commanded=c), 1.1, 2) and monitor.reason is None
 
 
 def test_a_relaxed_qp_is_reported_before_the_violation_it_leads_to(biped):
