@@ -421,6 +421,48 @@ def test_a_repeated_infeasible_qp_is_warm_started_from_the_last_answer():
     np.testing.assert_array_equal(second.x, first.x)
 
 
+def test_a_repeated_feasible_qp_is_warm_started_from_the_last_answer():
+    """Solved again, (17) starts at its last answer: one iteration instead of a cold start's several."""
+    qp = AccelerationQP(2, 3)
+    problem = (np.array([2.0, 2.0]), np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]), np.array([1.0, 1.0, 1.5]))
+    first, second = qp.solve(*problem), qp.solve(*problem)
+    assert first.status is second.status is QPStatus.SOLVED
+    assert second.iterations < first.iterations
+    np.testing.assert_allclose(second.x, [0.75, 0.75], rtol=0, atol=1e-9)
+
+
+@pytest.mark.parametrize(("C", "d", "multipliers"), [
+    ([[-2.0], [-1.0], [1.0]], [-2.0, -0.99999988, 5.0], [0.5, 0.0, 0.0]),  # the first row kept, of norm 2
+    ([[-1.0], [-1.0], [1.0]], [-0.99999988, -1.0, 5.0], [0.0, 1.0, 0.0]),  # the second row kept
+])
+def test_merged_parallel_rows_give_multipliers_of_the_original_rows(C, d, multipliers):
+    """The row x >= 1 twice (ProxSuite alone calls it infeasible): solved on merged rows, with KKT on the original ones.
+
+    The kept row's multiplier is the merged row's over the kept row's norm (z c = z' c / |c|),
+    whichever row of the group is kept; the others get none.
+    """
+    qp = AccelerationQP(1, 3)
+    C, d, x_ref = np.array(C), np.array(d), np.array([0.0])
+    result = qp.solve(x_ref, C, d)
+    assert result.status is QPStatus.SOLVED and result.x[0] == pytest.approx(1.0, abs=1e-8)
+    np.testing.assert_allclose(qp._multipliers, multipliers, rtol=0, atol=1e-8)
+    assert max(qp.kkt_residual(result.x, x_ref, C, d).values()) < 1e-8
+
+
+def test_a_solved_status_with_a_non_finite_answer_is_not_accepted():
+    """ProxSuite's status is not trusted alone: a 'solved' NaN is refused, a finite answer is taken with its count."""
+    from types import SimpleNamespace
+
+    import proxsuite
+
+    qp = AccelerationQP(1, 1)
+    info = SimpleNamespace(status=proxsuite.proxqp.PROXQP_SOLVED, pri_res=0.0, iter=3)
+    qp.qp = SimpleNamespace(results=SimpleNamespace(info=info, x=np.array([np.nan])))
+    assert qp._accepted() is None
+    qp.qp.results.x = np.array([0.25])
+    assert qp._accepted()[0] == 0.25 and qp._iterations == 3
+
+
 def test_the_polish_from_a_far_start_settles_on_the_least_violating_point():
     """From x0 = 10 the violated rows change twice ({x <= -1, x <= 5}, {x <= -1}, {x <= -1, x >= 1}) before settling.
 

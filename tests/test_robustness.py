@@ -308,8 +308,9 @@ def test_a_non_finite_commanded_wrench_fails_the_verdict():
 
 
 #: Random pushes (``random_specs``) that once raised when a run went on past its first failure,
-#: as a physical verdict lets it: (seed, index, run until the first fall or on after it).
-RAISED_PAST_FAILURE = [(5, 90, True), (5, 125, True), (9, 159, False)]
+#: as a physical verdict lets it: (seed, index, run until the first fall or on after it). The
+#: third runs on for a second on the ground through hundreds of degenerate QPs: slow.
+RAISED_PAST_FAILURE = [(5, 90, True), (5, 125, True), pytest.param(9, 159, False, marks=pytest.mark.slow)]
 
 
 @pytest.mark.parametrize("seed, index, stop_on_fall", RAISED_PAST_FAILURE)
@@ -402,6 +403,8 @@ def test_hundreds_of_random_pushes_end_in_verdicts_without_exception_or_nan(tmp_
 
 
 # -- the same map, whatever runs it ---------------------------------------------------------
+# The small map (about 140 trials, a minute) is the fixture of these tests: all of them are slow.
+@pytest.mark.slow
 def test_the_small_map_is_complete_and_ordered(reference):
     assert reference.complete and not reference.errors and len(reference.cells) == 12
     assert reference.trials == reference.trials_run > 12
@@ -517,6 +520,7 @@ def test_a_trial_that_raises_is_reported_and_the_rest_of_the_map_goes_on(referen
     assert fixed.trials_run - broken.trials_run == len(reference.cells[key].trials)
 
 
+@pytest.mark.slow
 def test_the_figure_has_a_panel_per_direction_and_the_papers_points(reference, tmp_path):
     from planar_biped.viz.figures import figure_robustness
 

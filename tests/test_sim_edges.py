@@ -145,6 +145,46 @@ def test_a_zero_length_hold_moves_nothing_and_reports_the_start_wrench(biped, co
     np.testing.assert_allclose(step.wrench, expected, rtol=0, atol=1e-3)
 
 
+def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foot(biped, monkeypatch):
+    """The touchdown reports the impact law's impulse, both components, and its checks *with* the landing foot.
+
+    The impact law is wrapped to move its impulse's centre of pressure 5 cm past the toe:
+    only the check that is given the foot can see it, so the step must report one
+    'impact_invalid' event whose reasons are the law's own, that one among them.
+    """
+    from dataclasses import replace as replace_field
+
+    from planar_biped.sim import rigid
+
+    seen = []
+
+    def off_the_toe(stance, q1, dq1):
+        seen.append(replace_field(rigid_impact(stance, q1, dq1), impulse_cop=biped.foot.toe_x + 0.05))
+        return seen[-1]
+
+    rigid_impact = rigid.impact
+    monkeypatch.setattr(rigid, "impact", off_the_toe)
+    zero, dt = np.zeros(5), DEFAULT.sim.dt
+    fast = RigidPlant(biped, DEFAULT.sim)
+    fast.reset(State("left", 0.0, TOPPLE, zero))
+    for k in range(2000):
+        before = fast.snapshot()
+        step = fast.step(zero, (k + 1) * dt)
+        if step.touchdown is not None:
+            break
+    reference = RigidPlant(biped, DEFAULT.sim, compiled=False)
+    reference.restore(before)
+    for landed in (step, reference.step(zero, (k + 1) * dt)):
+        result = seen.pop(0)
+        assert landed.touchdown.impulse == (float(result.impulse[0]), float(result.impulse[1]))
+        assert result.impulse[0] != result.impulse[1]
+        (event,) = landed.events
+        why = result.violations(biped.contact.mu, biped.foot)
+        assert event.kind == "impact_invalid" and event.info == {"why": why}
+        assert any("leaves the foot" in w for w in why)
+    assert not seen
+
+
 def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped):
     """A passive topple's touchdown through the Pinocchio path: the same instant, and energy lost only in the impact.
 
@@ -174,8 +214,8 @@ def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped)
     energy_after = sum(biped.stance["right"].energy(landed.state.q1, landed.state.dq1))
     assert energy_after == pytest.approx(energy_before - landed.touchdown.energy_loss, abs=1e-9 * abs(energy_before))
     assert landed.state.side == "right" and ref.side == "right" and ref.t == landed.touchdown.t
-    # The impact's own checks travel with the step on both paths (a tuple of events, empty or not).
-    assert isinstance(landed.events, tuple) and [e.kind for e in landed.events] == [e.kind for e in step.events]
+    # The impact's own checks travel with the step on both paths: this landing passes them all, so no event.
+    assert landed.events == () and step.events == ()
 
 
 @pytest.mark.parametrize("bad", [np.zeros(4), np.array([0.0, np.nan, 0.0, 0.0, 0.0])])
