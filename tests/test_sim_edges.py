@@ -166,7 +166,7 @@ def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foo
     monkeypatch.setattr(rigid, "impact", off_the_toe)
     zero, dt = np.zeros(5), DEFAULT.sim.dt
     fast = RigidPlant(biped, DEFAULT.sim)
-    fast.reset(State("left", 0.0, TOPPLE, zero))
+    fast.reset(State("left", 0.3, TOPPLE, zero))  # the stance sole 0.3 m along
     for k in range(2000):
         before = fast.snapshot()
         step = fast.step(zero, (k + 1) * dt)
@@ -182,6 +182,7 @@ def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foo
         why = result.violations(biped.contact.mu, biped.foot)
         assert event.kind == "impact_invalid" and event.info == {"why": why}
         assert any("leaves the foot" in w for w in why)
+        assert landed.state.x_sole == 0.3 + result.step and landed.touchdown.step == result.step
     assert not seen
 
 
@@ -1102,6 +1103,22 @@ def test_a_push_run_reports_the_largest_foot_tilt_and_slip_a_plant_measured(bipe
     assert result.slip == pytest.approx(0.01 * result.log.t[-1], abs=1e-15)
 
 
+def test_a_measurement_a_plant_stops_reporting_is_logged_as_nan(biped):
+    """The log's plant measurements are named by the first step; a later step that lacks one logs NaN, as floats."""
+    from dataclasses import replace as replace_field
+
+    class Partial(ScriptedPlant):
+        def step(self, u, t_end):
+            step = super().step(u, t_end)
+            extra = {"foot_pitch": 0.5} if len(self.calls) == 1 else {}
+            return replace_field(step, plant={**step.plant, **extra})
+
+    log = simulate(biped, Partial(), ConstantTorque(np.zeros(5)), State("left", 0.0, POSE, RATES), 3e-3)
+    assert set(log.plant) == {"slip", "foot_pitch"} and log.plant["foot_pitch"].dtype == np.float64
+    np.testing.assert_array_equal(log.plant["foot_pitch"], [0.5, np.nan, np.nan])
+    np.testing.assert_allclose(log.plant["slip"], [0.0, 1e-3, 2e-3], rtol=0, atol=1e-15)
+
+
 @pytest.mark.parametrize(("torque", "violates"), [(150.0, False), (-150.0, False), (150.0 + 1e-9, False),
                                                  (150.0 + 1e-6, True)])
 def test_a_torque_exactly_at_its_limit_is_no_violation(biped, torque, violates):
@@ -1206,11 +1223,37 @@ def test_a_bracket_already_within_the_event_tolerance_is_the_touchdown_at_its_en
     assert found == (t1, ("motion at", t1))
 
 
-def test_the_touchdown_search_finds_the_root_of_a_linear_height(biped):
-    """Illinois on h(t) = 0.3 - t, bracketed by (0, 1]: the root 0.3 to the event tolerance, from below ground."""
+@pytest.mark.parametrize("root", [0.3, 0.5])
+def test_the_touchdown_search_finds_the_root_of_a_linear_height(biped, root):
+    """Illinois on h(t) = root - t, bracketed by (0, 1]: the root to the event tolerance, from below ground.
+
+    For 0.5 the first secant step lands on the root exactly (h = 0 is on the ground); from
+    there the search halves its bracket (about 40 evaluations over (0, 1] to 1e-12 s), never
+    re-evaluating the same end and never leaving the bracket.
+    """
     plant = RigidPlant(biped, DEFAULT.sim)
-    t, motion = plant._locate_touchdown(0.0, 1.0, lambda c: c, lambda m: 0.3 - m, 0.3)
-    assert motion == t and 0.3 <= t <= 0.3 + DEFAULT.sim.event_tol
+    calls = []
+    t, motion = plant._locate_touchdown(0.0, 1.0, lambda c: calls.append(c) or c, lambda m: root - m, root)
+    assert motion == t and root <= t <= root + DEFAULT.sim.event_tol
+    assert len(calls) <= 45 and all(0.0 < c <= 1.0 for c in calls)
+
+
+@pytest.mark.parametrize(("height", "root", "most"), [
+    (lambda t: math.cos(3.0 * t) - 0.5, math.pi / 9.0, 10),
+    (lambda t: 0.3 - math.sqrt(t), 0.09, 12),  # steep at 0: the upper end would stick without Illinois
+    (lambda t: 0.5 - t**4, 0.5**0.25, 14),  # steep at 1: the lower end would stick without Illinois
+])
+def test_the_touchdown_search_converges_superlinearly_on_a_curved_height(biped, height, root, most):
+    """Illinois on a curved height bracketed by (0, 1]: to the event tolerance in a dozen evaluations at most.
+
+    Bisection would need about 40, and so would a secant step that left the bracket or were
+    mis-formed; plain regula falsi, halving neither end's height, stalls on the sticking end.
+    """
+    plant = RigidPlant(biped, DEFAULT.sim)
+    calls = []
+    t, motion = plant._locate_touchdown(0.0, 1.0, lambda c: calls.append(c) or c, height, height(0.0))
+    assert motion == t and height(t) <= 0.0 and abs(t - root) <= DEFAULT.sim.event_tol
+    assert len(calls) <= most
 
 
 def test_push_run_loads_the_setup_when_only_the_robot_is_given(biped):
