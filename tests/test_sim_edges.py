@@ -145,6 +145,19 @@ def test_a_zero_length_hold_moves_nothing_and_reports_the_start_wrench(biped, co
     np.testing.assert_allclose(step.wrench, expected, rtol=0, atol=1e-3)
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_torques_as_a_list_or_integers_are_the_same_torques(biped, compiled):
+    """A plant takes any five numbers as torques: a list, or an integer array, holds what the float array holds."""
+    steps = []
+    for u in ([5, -20, 10, 8, -6], np.array([5, -20, 10, 8, -6]), U):
+        plant = RigidPlant(biped, DEFAULT.sim, compiled=compiled)
+        plant.reset(State("left", 0.0, POSE, RATES))
+        steps.append(plant.step(u, DEFAULT.sim.dt))
+    for step in steps[:2]:
+        np.testing.assert_array_equal(step.state.q1, steps[2].state.q1)
+        np.testing.assert_array_equal(step.wrench, steps[2].wrench)
+
+
 def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foot(biped, monkeypatch):
     """The touchdown reports the impact law's impulse, both components, and its checks *with* the landing foot.
 
@@ -1101,6 +1114,21 @@ def test_a_push_run_reports_the_largest_foot_tilt_and_slip_a_plant_measured(bipe
     assert result.recovered
     assert result.foot_tilt == pytest.approx(0.02 * result.log.t[-1], abs=1e-15)
     assert result.slip == pytest.approx(0.01 * result.log.t[-1], abs=1e-15)
+
+
+def test_a_touchdown_within_1e_12_s_of_the_ticks_end_ends_the_tick(biped):
+    """No sliver period: a touchdown 1e-12 s (exactly, in floats) before the tick's end finishes that tick.
+
+    A period of 2e-12 s makes the remainder exactly 1e-12 s: the next hold runs to the next
+    tick's end, so the plant steps twice, not three times.
+    """
+    class Tiny(ScriptedPlant):
+        dt = 2e-12
+
+    plant = Tiny(touchdowns=(1e-12,))
+    assert plant.dt - 1e-12 == 1e-12
+    log = simulate(biped, plant, ConstantTorque(np.zeros(5)), State("left", 0.0, POSE, RATES), 4e-12)
+    assert plant.calls == [(0.0, 2e-12), (1e-12, 4e-12)] and len(log.t) == 2
 
 
 def test_a_measurement_a_plant_stops_reporting_is_logged_as_nan(biped):
