@@ -146,6 +146,17 @@ def test_a_zero_length_hold_moves_nothing_and_reports_the_start_wrench(biped, co
 
 
 @pytest.mark.parametrize("compiled", [False, True])
+@pytest.mark.parametrize("u", [[np.nan, 0.0, 0.0, 0.0, 0.0], [0.0, np.inf, 0.0, 0.0, 0.0], [1.0, 2.0, 3.0, 4.0]])
+def test_non_finite_or_too_few_torques_are_refused_by_either_path(biped, compiled, u):
+    """A NaN or infinite torque, or four torques: ``StateError`` naming them, before the plant moves."""
+    plant = RigidPlant(biped, DEFAULT.sim, compiled=compiled)
+    plant.reset(State("left", 0.0, POSE, RATES))
+    with pytest.raises(StateError, match="invalid torques"):
+        plant.step(np.array(u), DEFAULT.sim.dt)
+    assert plant.t == 0.0
+
+
+@pytest.mark.parametrize("compiled", [False, True])
 def test_torques_as_a_list_or_integers_are_the_same_torques(biped, compiled):
     """A plant takes any five numbers as torques: a list, or an integer array, holds what the float array holds."""
     steps = []
@@ -196,6 +207,7 @@ def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foo
         assert event.kind == "impact_invalid" and event.info == {"why": why}
         assert any("leaves the foot" in w for w in why)
         assert landed.state.x_sole == 0.3 + result.step and landed.touchdown.step == result.step
+        assert landed.t == landed.touchdown.t < (k + 1) * dt  # the step ends at the touchdown
     assert not seen
 
 
@@ -228,6 +240,10 @@ def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped)
     energy_after = sum(biped.stance["right"].energy(landed.state.q1, landed.state.dq1))
     assert energy_after == pytest.approx(energy_before - landed.touchdown.energy_loss, abs=1e-9 * abs(energy_before))
     assert landed.state.side == "right" and ref.side == "right" and ref.t == landed.touchdown.t
+    # The wrench at the interval's start and the (absent) push are reported on the landing step too.
+    np.testing.assert_allclose(landed.wrench, step.wrench, rtol=0, atol=1e-8)
+    np.testing.assert_array_equal(landed.push, np.zeros(2))
+    np.testing.assert_array_equal(step.push, np.zeros(2))
     # The impact's own checks travel with the step on both paths: this landing passes them all, so no event.
     assert landed.events == () and step.events == ()
 
