@@ -157,6 +157,20 @@ def test_non_finite_or_too_few_torques_are_refused_by_either_path(biped, compile
 
 
 @pytest.mark.parametrize("compiled", [False, True])
+def test_a_restored_plant_applies_the_pushes_it_is_given(biped, compiled):
+    """``restore(snapshot, pushes)``: the pushes act from then on, exactly as on the plant that had them all along."""
+    pushes = (PUSH,)
+    along = RigidPlant(biped, DEFAULT.sim, compiled=compiled)
+    along.reset(State("left", 0.0, POSE, RATES), pushes)
+    resumed = RigidPlant(biped, DEFAULT.sim, compiled=compiled)
+    resumed.restore(along.snapshot(), pushes)
+    a, b = along.step(U, DEFAULT.sim.dt), resumed.step(U, DEFAULT.sim.dt)
+    np.testing.assert_array_equal(b.push, PUSH.vector)
+    np.testing.assert_array_equal(a.state.q1, b.state.q1)
+    np.testing.assert_array_equal(a.wrench, b.wrench)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
 def test_torques_as_a_list_or_integers_are_the_same_torques(biped, compiled):
     """A plant takes any five numbers as torques: a list, or an integer array, holds what the float array holds."""
     steps = []
