@@ -258,6 +258,7 @@ def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped)
     np.testing.assert_allclose(landed.wrench, step.wrench, rtol=0, atol=1e-8)
     np.testing.assert_array_equal(landed.push, np.zeros(2))
     np.testing.assert_array_equal(step.push, np.zeros(2))
+    assert landed.swing_ankle_torque == step.swing_ankle_torque == 0.0  # massless feet
     # The impact's own checks travel with the step on both paths: this landing passes them all, so no event.
     assert landed.events == () and step.events == ()
 
