@@ -156,6 +156,11 @@ def test_non_finite_or_too_few_torques_are_refused_by_either_path(biped, compile
     assert plant.t == 0.0
 
 
+def test_the_built_in_plant_runs_on_the_compiled_kernels_by_default(biped):
+    """``RigidPlant(biped)`` is the fast plant; the Pinocchio reference is asked for by name."""
+    assert RigidPlant(biped).compiled is True and RigidPlant(biped, compiled=False).compiled is False
+
+
 @pytest.mark.parametrize("compiled", [False, True])
 def test_a_restored_plant_applies_the_pushes_it_is_given(biped, compiled):
     """``restore(snapshot, pushes)``: the pushes act from then on, exactly as on the plant that had them all along."""
