@@ -394,6 +394,12 @@ def test_the_least_violating_point_is_exact_to_round_off():
     assert abs(result.x[0] - eps * x_ref / (2.0 + eps)) <= 1e-15
 
 
+def test_the_controller_adapts_both_parameters_unless_told_otherwise(biped, family):
+    """``AdaptiveController(biped, family)`` is the paper's full strategy: p1 and p2 both free."""
+    ctrl = AdaptiveController(biped, family)
+    assert ctrl.strategy == "both" and ctrl.free == (0, 1)
+
+
 def test_a_relaxed_result_counts_its_iterations_and_measures_a_small_violation():
     """Rows x <= -0.1 and x >= 0.1: the least-violating x is eps x_ref / (2 + eps), violating by 0.1 + x.
 
