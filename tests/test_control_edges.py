@@ -394,6 +394,16 @@ def test_the_least_violating_point_is_exact_to_round_off():
     assert abs(result.x[0] - eps * x_ref / (2.0 + eps)) <= 1e-15
 
 
+def test_the_p1_domain_may_reach_the_familys_ends_within_1e_12_m(biped, family):
+    """``p1_domain`` must lie inside the family's domain, up to 1e-12 m of round-off on either end, not more."""
+    (f_lo, f_hi), _ = family.domain
+    edge = ControlConfig(p1_domain=(f_lo - 1e-12, f_hi + 1e-12))
+    assert AdaptiveController(biped, family, "both", edge).config.p1_domain == (f_lo - 1e-12, f_hi + 1e-12)
+    for beyond in ((f_lo - 2e-12, f_hi), (f_lo, f_hi + 2e-12)):
+        with pytest.raises(ParameterError, match="must lie inside the family's"):
+            AdaptiveController(biped, family, "both", ControlConfig(p1_domain=beyond))
+
+
 def test_the_controller_adapts_both_parameters_unless_told_otherwise(biped, family):
     """``AdaptiveController(biped, family)`` is the paper's full strategy: p1 and p2 both free."""
     ctrl = AdaptiveController(biped, family)
