@@ -408,6 +408,7 @@ def test_the_controller_adapts_both_parameters_unless_told_otherwise(biped, fami
     """``AdaptiveController(biped, family)`` is the paper's full strategy: p1 and p2 both free."""
     ctrl = AdaptiveController(biped, family)
     assert ctrl.strategy == "both" and ctrl.free == (0, 1)
+    assert ctrl.biped is biped and ctrl.family is family
 
 
 def test_a_relaxed_result_counts_its_iterations_and_measures_a_small_violation():
