@@ -404,6 +404,25 @@ def test_the_p1_domain_may_reach_the_familys_ends_within_1e_12_m(biped, family):
             AdaptiveController(biped, family, "both", ControlConfig(p1_domain=beyond))
 
 
+def test_proxsuites_answers_are_complementary_not_just_feasible():
+    """On 200 seeded random QPs (17) that ProxSuite solves, x sits on its active rows: |z (C x - d)| < 1e-7.
+
+    Primal and dual residuals alone let x stop slightly inside an active row (seen: 1.6e-4
+    here); the duality-gap test in ``AccelerationQP``'s settings closes it (worst 1.6e-9).
+    """
+    rng = np.random.default_rng(1)
+    solved = 0
+    for _ in range(200):
+        C, d, x_ref = rng.normal(size=(4, 2)), rng.uniform(-1.0, 1.0, 4), 3.0 * rng.normal(size=2)
+        qp = AccelerationQP(2, 4)
+        result = qp.solve(x_ref, C, d)
+        if result.status is not QPStatus.SOLVED or result.iterations == 0:
+            continue
+        solved += 1
+        assert qp.kkt_residual(result.x, x_ref, C, d)["complementarity"] < 1e-7
+    assert solved > 50
+
+
 def test_the_controller_adapts_both_parameters_unless_told_otherwise(biped, family):
     """``AdaptiveController(biped, family)`` is the paper's full strategy: p1 and p2 both free."""
     ctrl = AdaptiveController(biped, family)
