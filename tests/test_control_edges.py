@@ -423,6 +423,14 @@ def test_proxsuites_answers_are_complementary_not_just_feasible():
     assert solved > 50
 
 
+def test_solving_prints_nothing(capfd):
+    """ProxSuite runs silent: a solved and an infeasible QP write nothing (a control loop solves 1000 a second)."""
+    qp = AccelerationQP(1, 2)
+    qp.solve(np.array([2.0]), np.array([[1.0], [-1.0]]), np.array([1.0, 1.0]))
+    qp.solve(np.array([0.3]), np.array([[1.0], [-1.0]]), np.array([-1.0, -1.0]))
+    assert capfd.readouterr() == ("", "")
+
+
 def test_the_controller_adapts_both_parameters_unless_told_otherwise(biped, family):
     """``AdaptiveController(biped, family)`` is the paper's full strategy: p1 and p2 both free."""
     ctrl = AdaptiveController(biped, family)
