@@ -223,6 +223,22 @@ def test_a_bad_cop_margin_is_reported_with_the_bound_it_breaks(biped):
     assert bound == pytest.approx(half, abs=1e-12)
 
 
+def test_the_contact_rows_take_any_margin_below_half_the_foot_and_the_minimum_normal_force():
+    """A margin just under half the foot still leaves room for the CoP; f_n >= f_min is its own row's bound.
+
+    Foot [-0.1, 0.2] m (0.3 m long): a 0.14 m margin is accepted, 0.16 m is refused. With
+    f_min = 5 N the unilaterality row -f_n <= -5 is the only one whose bound is -5.
+    """
+    from planar_biped.model.constraints import constraint_rows
+
+    foot, limits = FootGeometry(0.05, -0.1, 0.2), np.full(5, 150.0)
+    G, g = constraint_rows(foot, 0.7, limits, 5.0, 0.14)
+    np.testing.assert_allclose(g, [150.0] * 10 + [0.0, 0.0, -5.0, 0.0, 0.0], rtol=0, atol=0)
+    np.testing.assert_array_equal(G[12], [0.0] * 5 + [0.0, -1.0, 0.0])
+    with pytest.raises(ValueError, match="must be in"):
+        constraint_rows(foot, 0.7, limits, 5.0, 0.16)
+
+
 @pytest.mark.parametrize("robot", ["biped7", "g1"])
 def test_the_rnea_ordered_rows_act_on_rneas_output(biped, g1, rng, robot):
     """``constraint_rows_rnea`` on [lambda; u'] straight from ``pin.rnea`` equals ``constraint_rows`` on [u; lambda].
