@@ -64,8 +64,11 @@ def _env() -> dict[str, str]:
 
 def _start(*args: str) -> subprocess.Popen:
     """The script in its own process group (as a shell starts a job), so that Ctrl-C can go to all of it."""
+    # Ctrl-C's default action restored: a shell that starts the suite in the background (job
+    # control off) has the children ignore SIGINT, and an ignored SIGINT is inherited.
     return subprocess.Popen([sys.executable, str(SCRIPT), *args], env=_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _run(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
