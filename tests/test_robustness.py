@@ -437,23 +437,22 @@ def test_interrupted_and_killed_maps_resume_to_the_same_cells(reference, tmp_pat
     out = tmp_path / "m.json"
     args = [*SMALL_ARGS, "--workers", "2", "--out", str(out)]
     ref = _cells(reference.to_json())
-    # Ctrl-C: SIGINT to the whole process group, as a terminal sends it. At the first cell: the
-    # twelve cells progress together, so on an idle machine the last ones finish in a burst.
+    # Ctrl-C: SIGINT to the whole process group, as a terminal sends it.
     proc = _start(*args)
     try:
-        _wait_for_cells(out, 1, proc)
+        _wait_for_cells(out, 2, proc)
         os.killpg(proc.pid, signal.SIGINT)
         _, err = proc.communicate(timeout=60)
     finally:
         _kill_group(proc)
     assert proc.returncode == 130 and "interrupted" in err
     first = _read(out)
-    assert not first["complete"] and 1 <= len(first["cells"]) < 12
+    assert not first["complete"] and 2 <= len(first["cells"]) < 12
     assert all(c in ref for c in first["cells"])
-    # Resumed, then killed outright (SIGKILL, no clean-up at all) one cell later.
+    # Resumed, then killed outright (SIGKILL, no clean-up at all) two cells later.
     proc = _start(*args, "--resume")
     try:
-        _wait_for_cells(out, len(first["cells"]) + 1, proc)
+        _wait_for_cells(out, len(first["cells"]) + 2, proc)
         left = psutil.Process(proc.pid).children(recursive=True)  # its fork server and worker processes
         assert len(left) >= 3
         os.kill(proc.pid, signal.SIGKILL)
@@ -464,7 +463,7 @@ def test_interrupted_and_killed_maps_resume_to_the_same_cells(reference, tmp_pat
     finally:
         _kill_group(proc)
     second = _read(out)
-    assert not second["complete"] and len(first["cells"]) + 1 <= len(second["cells"]) < 12
+    assert not second["complete"] and len(first["cells"]) + 2 <= len(second["cells"]) < 12
     assert all(c in ref for c in second["cells"]) and all(c in second["cells"] for c in first["cells"])
     # Resumed to the end: the uninterrupted map's cells.
     done = _run(*args, "--resume", "--json", str(tmp_path / "s.json"))
