@@ -16,6 +16,7 @@ import pytest
 from planar_biped.bench import exact_qp
 from planar_biped.config import ControlConfig
 from planar_biped.control import AccelerationQP, AdaptiveController, QPStatus
+from planar_biped.control.qp import merge_parallel_rows
 from planar_biped.errors import ParameterError
 from planar_biped.model import State
 from planar_biped.reference import load_family
@@ -495,13 +496,11 @@ def test_merged_parallel_rows_give_multipliers_of_the_original_rows(C, d, multip
 
 def test_a_solved_status_with_a_non_finite_answer_is_not_accepted():
     """ProxSuite's status is not trusted alone: a 'solved' NaN is refused, a finite answer is taken with its count."""
-    from types import SimpleNamespace
-
     import proxsuite
 
     qp = AccelerationQP(1, 1)
-    info = SimpleNamespace(status=proxsuite.proxqp.PROXQP_SOLVED, pri_res=0.0, iter=3)
-    qp.qp = SimpleNamespace(results=SimpleNamespace(info=info, x=np.array([np.nan])))
+    info = types.SimpleNamespace(status=proxsuite.proxqp.PROXQP_SOLVED, pri_res=0.0, iter=3)
+    qp.qp = types.SimpleNamespace(results=types.SimpleNamespace(info=info, x=np.array([np.nan])))
     assert qp._accepted() is None
     qp.qp.results.x = np.array([0.25])
     assert qp._accepted()[0] == 0.25 and qp._iterations == 3
@@ -528,8 +527,6 @@ def test_short_rows_are_merged_and_scaled_to_unit_norm_and_a_zero_row_warns_noth
     """
     import warnings
 
-    from planar_biped.control.qp import merge_parallel_rows
-
     C = np.array([[0.5, 0.0], [2.0, 0.0], [0.0, 0.0], [0.0, 0.1]])
     d = np.array([0.25, 2.0, 1.0, -0.02])
     with warnings.catch_warnings():
@@ -543,8 +540,6 @@ def test_short_rows_are_merged_and_scaled_to_unit_norm_and_a_zero_row_warns_noth
 
 def test_rows_whose_directions_differ_by_exactly_the_tolerance_are_not_parallel():
     """``tol`` is strict: unit rows (1, 0) and (1, 1e-12) differ by exactly 1e-12 and stay two rows."""
-    from planar_biped.control.qp import merge_parallel_rows
-
     C, d = np.array([[1.0, 0.0], [1.0, 1e-12]]), np.array([1.0, 2.0])
     assert np.linalg.norm(C[1]) == 1.0  # so the scaled rows differ by exactly tol
     np.testing.assert_array_equal(merge_parallel_rows(C, d, tol=1e-12)[2], [0, 1])

@@ -63,6 +63,21 @@ def hold(biped, compiled, state, pushes, t_end, u=U):
     return plant, plant.step(u, t_end)
 
 
+def topple_to_touchdown(biped, x_sole=0.0):
+    """The compiled plant, unpowered from TOPPLE, up to the tick whose hold ends in the touchdown.
+
+    Returns (the snapshot at that tick's start, the landing step, the tick's index k).
+    """
+    fast = RigidPlant(biped, DEFAULT.sim)
+    fast.reset(State("left", x_sole, TOPPLE, np.zeros(5)))
+    for k in range(2000):
+        before = fast.snapshot()
+        step = fast.step(np.zeros(5), (k + 1) * DEFAULT.sim.dt)
+        if step.touchdown is not None:
+            return before, step, k
+    raise AssertionError("no touchdown within 2 s of toppling")
+
+
 def newton_euler_wrench(stance, q1, dq1, ddq1, push):
     """The ground's wrench (f_t, f_n, m_y about the sole) that Newton-Euler demands of the motion.
 
@@ -178,11 +193,8 @@ def test_a_restored_plant_applies_the_pushes_it_is_given(biped, compiled):
 @pytest.mark.parametrize("compiled", [False, True])
 def test_torques_as_a_list_or_integers_are_the_same_torques(biped, compiled):
     """A plant takes any five numbers as torques: a list, or an integer array, holds what the float array holds."""
-    steps = []
-    for u in ([5, -20, 10, 8, -6], np.array([5, -20, 10, 8, -6]), U):
-        plant = RigidPlant(biped, DEFAULT.sim, compiled=compiled)
-        plant.reset(State("left", 0.0, POSE, RATES))
-        steps.append(plant.step(u, DEFAULT.sim.dt))
+    steps = [hold(biped, compiled, State("left", 0.0, POSE, RATES), (), DEFAULT.sim.dt, u)[1]
+             for u in ([5, -20, 10, 8, -6], np.array([5, -20, 10, 8, -6]), U)]
     for step in steps[:2]:
         np.testing.assert_array_equal(step.state.q1, steps[2].state.q1)
         np.testing.assert_array_equal(step.wrench, steps[2].wrench)
@@ -195,26 +207,18 @@ def test_a_touchdown_carries_the_impact_laws_impulse_and_its_checks_with_the_foo
     only the check that is given the foot can see it, so the step must report one
     'impact_invalid' event whose reasons are the law's own, that one among them.
     """
-    from dataclasses import replace as replace_field
-
     from planar_biped.sim import rigid
 
     seen = []
 
     def off_the_toe(stance, q1, dq1):
-        seen.append(replace_field(rigid_impact(stance, q1, dq1), impulse_cop=biped.foot.toe_x + 0.05))
+        seen.append(replace(rigid_impact(stance, q1, dq1), impulse_cop=biped.foot.toe_x + 0.05))
         return seen[-1]
 
     rigid_impact = rigid.impact
     monkeypatch.setattr(rigid, "impact", off_the_toe)
     zero, dt = np.zeros(5), DEFAULT.sim.dt
-    fast = RigidPlant(biped, DEFAULT.sim)
-    fast.reset(State("left", 0.3, TOPPLE, zero))  # the stance sole 0.3 m along
-    for k in range(2000):
-        before = fast.snapshot()
-        step = fast.step(zero, (k + 1) * dt)
-        if step.touchdown is not None:
-            break
+    before, step, k = topple_to_touchdown(biped, x_sole=0.3)  # the stance sole 0.3 m along
     reference = RigidPlant(biped, DEFAULT.sim, compiled=False)
     reference.restore(before)
     for landed in (step, reference.step(zero, (k + 1) * dt)):
@@ -237,16 +241,9 @@ def test_the_pinocchio_plant_lands_a_toppling_robot_like_the_compiled_one(biped)
     Pinocchio plant restarts from there (its snapshot) and must locate the same touchdown
     (to 10 event_tol) and lose exactly the impact's energy loss (no torques do work).
     """
-    zero = np.zeros(5)
-    fast = RigidPlant(biped, DEFAULT.sim)
-    fast.reset(State("left", 0.0, TOPPLE, zero))
-    dt = DEFAULT.sim.dt
-    for k in range(2000):
-        before = fast.snapshot()
-        step = fast.step(zero, (k + 1) * dt)
-        if step.touchdown is not None:
-            break
-    assert step.touchdown is not None and step.touchdown.side == "right"
+    zero, dt = np.zeros(5), DEFAULT.sim.dt
+    before, step, k = topple_to_touchdown(biped)
+    assert step.touchdown.side == "right"
     ref = RigidPlant(biped, DEFAULT.sim, compiled=False)
     ref.restore(before)
     t, side, _, q1, dq1, _, _ = before
@@ -1169,13 +1166,11 @@ def test_a_touchdown_within_1e_12_s_of_the_ticks_end_ends_the_tick(biped):
 
 def test_a_measurement_a_plant_stops_reporting_is_logged_as_nan(biped):
     """The log's plant measurements are named by the first step; a later step that lacks one logs NaN, as floats."""
-    from dataclasses import replace as replace_field
-
     class Partial(ScriptedPlant):
         def step(self, u, t_end):
             step = super().step(u, t_end)
             extra = {"foot_pitch": 0.5} if len(self.calls) == 1 else {}
-            return replace_field(step, plant={**step.plant, **extra})
+            return replace(step, plant={**step.plant, **extra})
 
     log = simulate(biped, Partial(), ConstantTorque(np.zeros(5)), State("left", 0.0, POSE, RATES), 3e-3)
     assert set(log.plant) == {"slip", "foot_pitch"} and log.plant["foot_pitch"].dtype == np.float64
